@@ -1,0 +1,52 @@
+"""Exception hierarchy.
+
+Every error a user can cause or meet derives from :class:`KnitcadError`, so the
+CLI can turn it into one line on stderr. Geometry failures and usage errors are
+told apart by :attr:`KnitcadError.exit_code` (2 = usage, 1 = geometry).
+"""
+
+from __future__ import annotations
+
+
+class KnitcadError(Exception):
+    """Base class of all knitcad errors."""
+
+    exit_code: int = 1
+
+
+class UsageError(KnitcadError):
+    """The user asked for something that cannot be done as stated."""
+
+    exit_code = 2
+
+
+class PatternError(UsageError, ValueError):
+    """A stitch pattern, pattern file or preset is malformed."""
+
+
+class ParameterError(UsageError, ValueError):
+    """A fabric parameter is non-finite, out of range or infeasible."""
+
+
+class CacheError(KnitcadError):
+    """A cache entry could not be read or written (callers rebuild instead)."""
+
+
+class OptimizationError(KnitcadError):
+    """The optimizer could not meet a geometric requirement."""
+
+
+class GeometryError(KnitcadError):
+    """Centreline geometry violates a requirement (contact, curvature, length)."""
+
+
+class CadError(KnitcadError):
+    """The CAD kernel failed to build, check, read or write a shape."""
+
+
+class InterferenceError(CadError):
+    """Two yarn solids overlap by more than the tolerance."""
+
+
+class MeshError(KnitcadError):
+    """Meshing or writing the FEA deck failed."""

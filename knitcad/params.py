@@ -1,0 +1,140 @@
+"""Fabric parameters and the tolerances the model is held to.
+
+Pure Python; no CAD kernel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from .errors import ParameterError
+
+#: Peirce's plain-knit loop length coefficient, l = 2C + W + PEIRCE_K * d.
+PEIRCE_K = 5.94
+#: Smallest loop length per yarn diameter of any knit loop (jamming):
+#: Chamberlain 16.67, Hepworth & Leaf 16.75.
+JAMMING_L_OVER_D = 16.7
+#: Peirce's jammed plain knit has wale spacing W = 4 d: the head of a loop must
+#: hold the two legs of the loop above side by side plus its own two flanks.
+JAMMED_W_OVER_D = 4.0
+
+
+@dataclass(frozen=True)
+class FabricParams:
+    """Stitch dimensions in model units (millimetres in STEP/IGES).
+
+    Defaults are the paper's: W = 21.2, C = 12.8, R = 0.75.
+
+    ``contact_gap`` is the target surface gap where two yarns touch: the
+    centreline distance at a contact is ``2 R + contact_gap``. The default
+    0.005 mm (0.7 % of the default radius) is far below any FEA element size
+    (R / 2) so contact is active from the first increment with no adjustment,
+    yet positive, so two touching B-rep tubes share no volume and a boolean
+    common between them is empty rather than a numerically fragile tangency.
+    """
+
+    wale_spacing: float = 21.2
+    course_spacing: float = 12.8
+    yarn_radius: float = 0.75
+    contact_gap: float = 0.005
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ParameterError(f"{f.name} must be a number, got {value!r}")
+            if not math.isfinite(value):
+                raise ParameterError(f"{f.name} must be finite, got {value!r}")
+            object.__setattr__(self, f.name, float(value))
+        for name in ("wale_spacing", "course_spacing", "yarn_radius"):
+            if getattr(self, name) <= 0.0:
+                raise ParameterError(
+                    f"{name} must be positive, got {getattr(self, name):g}"
+                )
+        if self.contact_gap < 0.0:
+            raise ParameterError(
+                f"contact_gap must be zero or positive, got {self.contact_gap:g}"
+            )
+        d = self.diameter
+        if self.contact_gap > 0.1 * self.yarn_radius:
+            raise ParameterError(
+                f"contact_gap {self.contact_gap:g} is not a contact: it must be at most "
+                f"0.1 * yarn_radius = {0.1 * self.yarn_radius:g}"
+            )
+        if d >= self.course_spacing:
+            raise ParameterError(
+                f"yarn_radius {self.yarn_radius:g} is too large for course_spacing "
+                f"{self.course_spacing:g}: the yarn diameter 2R = {d:g} must be smaller "
+                f"than the course spacing (consecutive courses could not pass)"
+            )
+        if self.wale_spacing <= JAMMED_W_OVER_D * d:
+            raise ParameterError(
+                f"wale_spacing {self.wale_spacing:g} is too small for yarn_radius "
+                f"{self.yarn_radius:g}: it must exceed {JAMMED_W_OVER_D:g} yarn diameters "
+                f"= {JAMMED_W_OVER_D * d:g} (Peirce's jammed plain knit, W = 4d)"
+            )
+
+    @property
+    def diameter(self) -> float:
+        """Yarn diameter d = 2R."""
+        return 2.0 * self.yarn_radius
+
+    @property
+    def contact_distance(self) -> float:
+        """Centreline distance at a designed contact, 2R + gap."""
+        return 2.0 * self.yarn_radius + self.contact_gap
+
+    @property
+    def peirce_loop_length(self) -> float:
+        """Peirce's plain-knit loop length l = 2C + W + 5.94 d."""
+        return 2.0 * self.course_spacing + self.wale_spacing + PEIRCE_K * self.diameter
+
+    def scaled(self, **changes: float) -> "FabricParams":
+        """A copy with some fields replaced (validated again)."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values.update(changes)
+        return FabricParams(**values)
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Acceptance tolerances, each relative to the quantity named.
+
+    Attributes
+    ----------
+    interpenetration:
+        Allowed centreline distance below 2R, as a fraction of R (1e-3 R).
+    contact:
+        Allowed deviation of a designed contact's centreline distance from
+        2R + gap, as a fraction of R (0.01 R).
+    min_curvature_radius:
+        Smallest allowed radius of curvature of a centreline, in units of R.
+        Above 1 R the swept tube cannot fold onto itself; 1.2 R leaves margin
+        for the sweep's own approximation.
+    length:
+        Allowed relative deviation of each spline's length from its target.
+    solid_volume, solid_area:
+        Relative deviation of a swept solid's volume from pi R^2 L and of its
+        area from 2 pi R L + 2 pi R^2.
+    common_volume:
+        Largest boolean common volume between two yarn pieces, relative to
+        the smaller piece's volume.
+    roundtrip_volume:
+        Relative volume change allowed when a solid is written and read back.
+    """
+
+    interpenetration: float = 1e-3
+    contact: float = 1e-2
+    min_curvature_radius: float = 1.2
+    length: float = 0.05
+    solid_volume: float = 2e-3
+    solid_area: float = 2e-3
+    common_volume: float = 1e-6
+    roundtrip_volume: float = 1e-6
+
+
+DEFAULT_TOLERANCES = Tolerances()
