@@ -1,0 +1,314 @@
+"""Thin, checked wrappers around the OpenCascade (OCP) calls the CAD stage uses.
+
+Everything here takes and returns plain OCP objects (``TopoDS_Shape`` and
+friends) or numpy arrays; no knitcad data types. Kernel failures surface as
+:class:`~knitcad.errors.CadError` (or whatever the caller re-raises them as);
+nothing returns a half-built shape silently.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from collections.abc import Iterator
+
+import numpy as np
+from numpy.typing import NDArray
+from OCP.BinTools import BinTools
+from OCP.BOPAlgo import BOPAlgo_ArgumentAnalyzer
+from OCP.Bnd import Bnd_Box
+from OCP.BRepAdaptor import BRepAdaptor_Surface
+from OCP.BRepAlgoAPI import BRepAlgoAPI_Common
+from OCP.BRepBndLib import BRepBndLib
+from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
+from OCP.BRepCheck import BRepCheck_Analyzer
+from OCP.BRepGProp import BRepGProp
+from OCP.BRepOffsetAPI import BRepOffsetAPI_MakePipeShell
+from OCP.Geom import Geom_BezierCurve
+from OCP.GeomAbs import GeomAbs_Plane
+from OCP.Message import Message, Message_Gravity
+from OCP.gp import gp_Ax2, gp_Circ, gp_Dir, gp_Pnt
+from OCP.GProp import GProp_GProps
+from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
+from OCP.Standard import Standard_Failure
+from OCP.TColgp import TColgp_Array1OfPnt
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_SOLID
+from OCP.TopExp import TopExp_Explorer
+from OCP.TopoDS import TopoDS, TopoDS_Face, TopoDS_Shape, TopoDS_Solid, TopoDS_Wire
+
+from ..errors import CadError
+
+FloatArray = NDArray[np.float64]
+
+#: Relative/absolute accuracy asked of BRepGProp's adaptive Gauss integration.
+GPROP_EPS = 1e-7
+
+__all__ = [
+    "GPROP_EPS",
+    "bezier_wire",
+    "circle_profile",
+    "pipe_solid",
+    "volume",
+    "area",
+    "is_valid",
+    "free_edge_count",
+    "self_interference_faults",
+    "faces",
+    "solids",
+    "planar_faces",
+    "bounding_box",
+    "common_volume",
+    "shape_to_bytes",
+    "shape_from_bytes",
+    "mesh_volume",
+    "quiet_kernel",
+]
+
+
+def _pnt(p: FloatArray) -> gp_Pnt:
+    return gp_Pnt(float(p[0]), float(p[1]), float(p[2]))
+
+
+def bezier_wire(bezier: FloatArray) -> TopoDS_Wire:
+    """A wire of one cubic Bezier edge per segment.
+
+    ``bezier`` (s, 4, 3) float; consecutive segments must share end points
+    (they do exactly for a Catmull-Rom chain). Raises :class:`CadError` if an
+    edge or the wire cannot be built.
+    """
+    bez = np.asarray(bezier, dtype=float)
+    if bez.ndim != 3 or bez.shape[1:] != (4, 3) or bez.shape[0] < 1:
+        raise CadError(f"Bezier segments must have shape (s, 4, 3), got {bez.shape}")
+    maker = BRepBuilderAPI_MakeWire()
+    for k, seg in enumerate(bez):
+        poles = TColgp_Array1OfPnt(1, 4)
+        for i in range(4):
+            poles.SetValue(i + 1, _pnt(seg[i]))
+        try:
+            edge_maker = BRepBuilderAPI_MakeEdge(Geom_BezierCurve(poles))
+        except Standard_Failure as exc:  # degenerate poles
+            raise CadError(f"segment {k}: cannot build a Bezier edge: {exc}") from exc
+        if not edge_maker.IsDone():
+            raise CadError(f"segment {k}: BRepBuilderAPI_MakeEdge failed ({edge_maker.Error()})")
+        maker.Add(edge_maker.Edge())
+        if not maker.IsDone():
+            raise CadError(f"segment {k}: edge does not connect to the wire ({maker.Error()})")
+    return maker.Wire()
+
+
+def circle_profile(centre: FloatArray, normal: FloatArray, radius: float) -> TopoDS_Wire:
+    """A closed circular wire of ``radius`` centred at ``centre`` (3,) in the
+    plane with normal ``normal`` (3,)."""
+    n = np.asarray(normal, dtype=float)
+    if not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0.0:
+        raise CadError("start tangent of the path is zero: cannot orient the profile")
+    circ = gp_Circ(gp_Ax2(_pnt(np.asarray(centre, dtype=float)), gp_Dir(*map(float, n))), float(radius))
+    edge = BRepBuilderAPI_MakeEdge(circ)
+    if not edge.IsDone():
+        raise CadError("cannot build the circular profile edge")
+    wire = BRepBuilderAPI_MakeWire(edge.Edge())
+    if not wire.IsDone():
+        raise CadError("cannot build the circular profile wire")
+    return wire.Wire()
+
+
+def pipe_solid(spine: TopoDS_Wire, profile: TopoDS_Wire) -> tuple[TopoDS_Shape | None, str]:
+    """Sweep ``profile`` along ``spine`` in corrected-Frenet mode and cap it.
+
+    Returns ``(shape, "")`` on success or ``(None, stage)`` naming the failed
+    stage ('sweep' or 'solid') so the caller can raise with context. Frenet
+    mode is never used: it pinches the tube at inflections.
+    """
+    try:
+        pipe = BRepOffsetAPI_MakePipeShell(spine)
+        pipe.SetMode(False)  # False = corrected Frenet (GeomFill_IsCorrectedFrenet)
+        pipe.Add(profile, False, False)
+        pipe.Build()
+    except Standard_Failure:
+        return None, "sweep"
+    if not pipe.IsDone():
+        return None, "sweep"
+    try:
+        if not pipe.MakeSolid():
+            return None, "solid"
+        shape = pipe.Shape()
+    except Standard_Failure:
+        return None, "solid"
+    if shape.IsNull():
+        return None, "solid"
+    return shape, ""
+
+
+def volume(shape: TopoDS_Shape, eps: float = GPROP_EPS) -> float:
+    """Precise volume by adaptive integration (not cadquery's ``Volume()``)."""
+    props = GProp_GProps()
+    BRepGProp.VolumeProperties_s(shape, props, eps)
+    return float(props.Mass())
+
+
+def area(shape: TopoDS_Shape, eps: float = GPROP_EPS) -> float:
+    """Precise surface area by adaptive integration."""
+    props = GProp_GProps()
+    BRepGProp.SurfaceProperties_s(shape, props, eps)
+    return float(props.Mass())
+
+
+def is_valid(shape: TopoDS_Shape) -> bool:
+    """``BRepCheck_Analyzer`` verdict."""
+    return bool(BRepCheck_Analyzer(shape).IsValid())
+
+
+def free_edge_count(shape: TopoDS_Shape) -> int:
+    """Number of edges bounding only one face (seams handled by ShapeAnalysis)."""
+    fb = ShapeAnalysis_FreeBounds(shape, False, False)
+    n = 0
+    for wires in (fb.GetClosedWires(), fb.GetOpenWires()):
+        ex = TopExp_Explorer(wires, TopAbs_EDGE)
+        while ex.More():
+            n += 1
+            ex.Next()
+    return n
+
+
+def self_interference_faults(shape: TopoDS_Shape) -> bool:
+    """True if ``BOPAlgo_ArgumentAnalyzer`` (self-interference on) finds a fault."""
+    analyzer = BOPAlgo_ArgumentAnalyzer()
+    analyzer.SetShape1(shape)
+    analyzer.SelfInterMode = True
+    analyzer.StopOnFirstFaulty = True
+    try:
+        analyzer.Perform()
+    except Standard_Failure:
+        return True
+    return bool(analyzer.HasFaulty())
+
+
+def _explore(shape: TopoDS_Shape, kind) -> list[TopoDS_Shape]:
+    out = []
+    ex = TopExp_Explorer(shape, kind)
+    while ex.More():
+        out.append(ex.Current())
+        ex.Next()
+    return out
+
+
+def faces(shape: TopoDS_Shape) -> list[TopoDS_Face]:
+    return [TopoDS.Face_s(f) for f in _explore(shape, TopAbs_FACE)]
+
+
+def solids(shape: TopoDS_Shape) -> list[TopoDS_Solid]:
+    return [TopoDS.Solid_s(s) for s in _explore(shape, TopAbs_SOLID)]
+
+
+def planar_faces(shape: TopoDS_Shape) -> list[TopoDS_Face]:
+    """Faces whose underlying surface is a plane (the end caps of a tube)."""
+    return [f for f in faces(shape) if BRepAdaptor_Surface(f).GetType() == GeomAbs_Plane]
+
+
+def bounding_box(shape: TopoDS_Shape) -> FloatArray:
+    """Tight axis-aligned box ``[[xmin, ymin, zmin], [xmax, ymax, zmax]]`` (2, 3)."""
+    box = Bnd_Box()
+    BRepBndLib.AddOptimal_s(shape, box, False, False)
+    if box.IsVoid():
+        raise CadError("empty bounding box")
+    xmin, ymin, zmin, xmax, ymax, zmax = box.Get()
+    return np.array([[xmin, ymin, zmin], [xmax, ymax, zmax]])
+
+
+def common_volume(a: TopoDS_Shape, b: TopoDS_Shape) -> float:
+    """Volume of the boolean common of two solids; :class:`CadError` on failure.
+
+    OCP 7.9 does not expose ``HasErrors`` on ``BRepAlgoAPI_Common``;
+    ``IsDone`` is false exactly when the builder recorded an error. A
+    non-empty result must also be valid and of non-negative volume.
+    """
+    try:
+        op = BRepAlgoAPI_Common(a, b)
+    except Standard_Failure as exc:
+        raise CadError(f"BRepAlgoAPI_Common raised: {exc}") from exc
+    if not op.IsDone():
+        raise CadError("BRepAlgoAPI_Common failed (not done)")
+    result = op.Shape()
+    if result.IsNull() or not _explore(result, TopAbs_SOLID):
+        return 0.0
+    if not is_valid(result):
+        raise CadError("BRepAlgoAPI_Common returned an invalid shape")
+    v = volume(result)
+    if v < -1e-12:
+        raise CadError(f"BRepAlgoAPI_Common returned a negative volume {v:g}")
+    return max(v, 0.0)
+
+
+def shape_to_bytes(shape: TopoDS_Shape) -> bytes:
+    """Serialise a shape with BinTools (OCP shapes do not pickle)."""
+    buf = io.BytesIO()
+    BinTools.Write_s(shape, buf)
+    return buf.getvalue()
+
+
+def shape_from_bytes(data: bytes) -> TopoDS_Shape:
+    """Inverse of :func:`shape_to_bytes`."""
+    shape = TopoDS_Shape()
+    try:
+        BinTools.Read_s(shape, io.BytesIO(data))
+    except Standard_Failure as exc:
+        raise CadError(f"cannot deserialise shape: {exc}") from exc
+    if shape.IsNull():
+        raise CadError("deserialised shape is null")
+    return shape
+
+
+
+def mesh_volume(shape: TopoDS_Shape, deflection: float) -> float:
+    """Volume of the closed triangulation of ``shape`` (divergence theorem).
+
+    An estimate independent of ``BRepGProp``'s surface integration: the shape
+    is tessellated by ``BRepMesh_IncrementalMesh`` with linear ``deflection``
+    and sum(p0 . (p1 x p2)) / 6 is taken over oriented triangles. For a tube of
+    radius R the inscribed mesh is short by about ``(2/3) deflection / R``
+    relative (chord sagitta), e.g. 0.18 % for deflection 0.002 and R 0.75.
+    """
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepMesh import BRepMesh_IncrementalMesh
+    from OCP.TopAbs import TopAbs_REVERSED
+    from OCP.TopLoc import TopLoc_Location
+
+    mesher = BRepMesh_IncrementalMesh(shape, float(deflection), False, 0.1, False)
+    if not mesher.IsDone():
+        raise CadError("BRepMesh_IncrementalMesh failed")
+    total = 0.0
+    for face in faces(shape):
+        loc = TopLoc_Location()
+        tri = BRep_Tool.Triangulation_s(face, loc)
+        if tri is None:
+            raise CadError("a face has no triangulation")
+        trsf = loc.Transformation()
+        nodes = np.array(
+            [
+                (lambda p: (p.X(), p.Y(), p.Z()))(tri.Node(i).Transformed(trsf))
+                for i in range(1, tri.NbNodes() + 1)
+            ]
+        )
+        idx = np.array([tri.Triangle(i).Get() for i in range(1, tri.NbTriangles() + 1)]) - 1
+        if face.Orientation() == TopAbs_REVERSED:
+            idx = idx[:, ::-1]
+        p0, p1, p2 = nodes[idx[:, 0]], nodes[idx[:, 1]], nodes[idx[:, 2]]
+        total += float(np.einsum("ij,ij->i", p0, np.cross(p1, p2)).sum()) / 6.0
+    return total
+
+
+@contextlib.contextmanager
+def quiet_kernel() -> Iterator[None]:
+    """Silence OCCT's info/warning chatter on stdout (STEP/IGES transfer
+    statistics) for the duration of the block; failures are still printed."""
+    printers = Message.DefaultMessenger_s().Printers()
+    saved = []
+    for k in range(1, printers.Length() + 1):
+        printer = printers.Value(k)
+        saved.append((printer, printer.GetTraceLevel()))
+        printer.SetTraceLevel(Message_Gravity.Message_Fail)
+    try:
+        yield
+    finally:
+        for printer, level in saved:
+            printer.SetTraceLevel(level)

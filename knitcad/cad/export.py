@@ -1,0 +1,318 @@
+"""STEP (AP214, named and coloured via XCAF) and IGES (solids mode) export.
+
+Both writers are atomic: the file is written to a temporary name in the target
+directory and moved into place with :func:`os.replace`, so a reader never sees
+a half-written file and a failed export leaves no file behind.
+
+STEP: one free top-level product per course, named ``course_00`` ...,
+coloured per course (surface colour), written by ``STEPCAFControl_Writer`` with
+name and colour modes on; FreeCAD and gmsh see one named solid per course.
+
+IGES: ``write.iges.brep.mode = 1`` writes each course as an MSBO solid
+(entity 186) over one closed shell (514) of B-rep faces (510) with loops
+(508), edge lists (504) and vertex lists (502). The swept tube walls are
+written as they come out of ``MakePipeShell``: rational B-spline surfaces
+(entity 128), degree 6 around the circle x degree 5-11 along the yarn, one per
+Bezier segment; the end caps as planes (190); edges as B-spline curves (126,
+degree 5-11; the circular section edges rational degree 6) with 110 lines as
+parameter-space curves. They are NURBS but not degree 3: a tube around a cubic
+centreline is not a cubic surface, and forcing degree 3 with
+``ShapeCustom.BSplineRestriction`` took 17 s per course and returned an
+*invalid* solid with up to 96 x 151 poles per face, so it is not done. The
+default mode 0 writes loose trimmed surfaces that read back as no solid at
+all.
+
+Importing (checked: gmsh 4.15 and FreeCAD 0.20 in ``tests/test_clients.py``):
+
+- gmsh: ``gmsh.model.occ.importShapes(path)`` gives one volume per course.
+- FreeCAD: ``Part.read(path).Solids`` (STEP or IGES); for the named tree use
+  ``Import.insert`` with the Import preference ``UseLinkGroup`` false (it
+  crashed on multi-solid STEP otherwise).
+- ABAQUS (not available here; from the design notes): IGES needs
+  ``mdb.openIges(..., msbo=True)``; STEP via ``PartFromGeometryFile`` imports
+  only body 1 unless all bodies are requested, and its default stitch
+  tolerance (1.0) exceeds the yarn radius: set it well below R.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import os
+import tempfile
+from collections import Counter
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from OCP.IFSelect import IFSelect_ReturnStatus
+from OCP.IGESControl import IGESControl_Controller, IGESControl_Reader, IGESControl_Writer
+from OCP.Interface import Interface_Static
+from OCP.Quantity import Quantity_Color, Quantity_TypeOfColor
+from OCP.Standard import Standard_Failure
+from OCP.STEPCAFControl import STEPCAFControl_Reader, STEPCAFControl_Writer
+from OCP.STEPControl import STEPControl_StepModelType
+from OCP.TCollection import TCollection_ExtendedString
+from OCP.TDataStd import TDataStd_Name
+from OCP.TDF import TDF_Label, TDF_LabelSequence
+from OCP.TDocStd import TDocStd_Document
+from OCP.TopoDS import TopoDS_Shape
+from OCP.XCAFApp import XCAFApp_Application
+from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool, XCAFDoc_ShapeTool
+
+from ..errors import CadError
+from . import _occ
+from .solids import YarnSolid
+
+__all__ = [
+    "course_colors",
+    "export_step",
+    "export_iges",
+    "read_step",
+    "read_iges",
+    "iges_entity_counts",
+]
+
+RGB = tuple[float, float, float]
+
+
+def course_colors(n: int) -> list[RGB]:
+    """``n`` distinct, saturated RGB colours in [0, 1] (golden-ratio hues)."""
+    return [colorsys.hsv_to_rgb((0.07 + 0.618034 * k) % 1.0, 0.65, 0.9) for k in range(n)]
+
+
+def _atomic_write(path: str | os.PathLike[str], suffix: str, write: Callable[[str], None]) -> Path:
+    """Run ``write(tmp_name)`` then move ``tmp_name`` onto ``path``."""
+    target = Path(path)
+    directory = target.parent if str(target.parent) else Path(".")
+    if not directory.is_dir():
+        raise CadError(f"cannot write {target}: directory {directory} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=directory)
+    os.close(fd)
+    try:
+        write(tmp)
+        if os.path.getsize(tmp) == 0:
+            raise CadError(f"writing {target} produced an empty file")
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes 0600; give a normal file mode
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return target
+
+
+def _check_solids(solids: Sequence[YarnSolid]) -> None:
+    if not solids:
+        raise CadError("nothing to export: no solids given")
+    dup = [n for n, c in Counter(s.name for s in solids).items() if c > 1]
+    if dup:
+        raise CadError(f"duplicate solid names: {', '.join(dup)}")
+
+
+def export_step(
+    solids: Sequence[YarnSolid],
+    path: str | os.PathLike[str],
+    colors: Sequence[RGB] | None = None,
+) -> Path:
+    """Write one named, coloured solid per course to a STEP AP214 file.
+
+    ``colors``: one RGB triple in [0, 1] per solid (default
+    :func:`course_colors`). Units are millimetres. Returns the path written.
+    Raises :class:`CadError` on any failure (the target is left untouched).
+    """
+    _check_solids(solids)
+    cols = list(colors) if colors is not None else course_colors(len(solids))
+    if len(cols) != len(solids):
+        raise CadError(f"got {len(cols)} colours for {len(solids)} solids")
+
+    app = XCAFApp_Application.GetApplication_s()
+    doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
+    app.InitDocument(doc)
+    shape_tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    XCAFDoc_ShapeTool.SetAutoNaming_s(False)
+    color_tool = XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
+    for solid, rgb in zip(solids, cols):
+        label = shape_tool.AddShape(solid.shape, False)
+        TDataStd_Name.Set_s(label, TCollection_ExtendedString(solid.name))
+        r, g, b = (float(c) for c in rgb)
+        if not all(0.0 <= c <= 1.0 for c in (r, g, b)):
+            raise CadError(f"{solid.name}: colour components must be in [0, 1], got {rgb!r}")
+        qc = Quantity_Color(r, g, b, Quantity_TypeOfColor.Quantity_TOC_RGB)
+        color_tool.SetColor(label, qc, XCAFDoc_ColorType.XCAFDoc_ColorGen)
+        color_tool.SetColor(label, qc, XCAFDoc_ColorType.XCAFDoc_ColorSurf)
+
+    def write(tmp: str) -> None:
+        with _occ.quiet_kernel():
+            _write_step(tmp)
+
+    def _write_step(tmp: str) -> None:
+        Interface_Static.SetCVal_s("write.step.schema", "AP214IS")
+        Interface_Static.SetCVal_s("write.step.unit", "MM")
+        Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")
+        writer = STEPCAFControl_Writer()
+        writer.SetNameMode(True)
+        writer.SetColorMode(True)
+        try:
+            if not writer.Transfer(doc, STEPControl_StepModelType.STEPControl_AsIs):
+                raise CadError("STEPCAFControl_Writer.Transfer failed")
+            status = writer.Write(tmp)
+        except Standard_Failure as exc:
+            raise CadError(f"STEP writer raised: {exc}") from exc
+        if status != IFSelect_ReturnStatus.IFSelect_RetDone:
+            raise CadError(f"STEP writer returned {status}")
+
+    return _atomic_write(path, ".step", write)
+
+
+def export_iges(solids: Sequence[YarnSolid], path: str | os.PathLike[str]) -> Path:
+    """Write the solids to an IGES 5.3 file in solids (MSBO) mode, millimetres.
+
+    Returns the path written; raises :class:`CadError` on failure. IGES carries
+    no names or colours from here (use STEP for those); the solids come out in
+    the order given.
+    """
+    _check_solids(solids)
+
+    def write(tmp: str) -> None:
+        with _occ.quiet_kernel():
+            _write_iges(tmp)
+
+    def _write_iges(tmp: str) -> None:
+        IGESControl_Controller.Init_s()
+        Interface_Static.SetIVal_s("write.iges.brep.mode", 1)
+        writer = IGESControl_Writer("MM", 1)
+        try:
+            for solid in solids:
+                if not writer.AddShape(solid.shape):
+                    raise CadError(f"{solid.name}: IGES writer refused the shape")
+            writer.ComputeModel()
+            ok = writer.Write(tmp)
+        except Standard_Failure as exc:
+            raise CadError(f"IGES writer raised: {exc}") from exc
+        if not ok:
+            raise CadError("IGES writer failed")
+
+    return _atomic_write(path, ".igs", write)
+
+
+def _label_name(label: TDF_Label) -> str:
+    attr = TDataStd_Name()
+    if label.FindAttribute(TDataStd_Name.GetID_s(), attr):
+        return str(attr.Get().ToExtString())
+    return ""
+
+
+def _check_readable(path: str | os.PathLike[str]) -> Path:
+    p = Path(path)
+    if not p.is_file():
+        raise CadError(f"{p}: no such file")
+    if p.stat().st_size == 0:
+        raise CadError(f"{p}: file is empty")
+    return p
+
+
+def read_step(path: str | os.PathLike[str]) -> list[tuple[str, TopoDS_Shape]]:
+    """Read a STEP file into ``[(name, solid), ...]`` in file order.
+
+    Names come from the XCAF labels (the product names); assemblies are
+    flattened to their leaf parts. Raises :class:`CadError` if the file is
+    missing, not STEP, or holds no shapes.
+    """
+    p = _check_readable(path)
+    with open(p, "rb") as fh:
+        head = fh.read(64)
+    if not head.lstrip().startswith(b"ISO-10303-21"):
+        raise CadError(f"{p}: not a STEP file (no ISO-10303-21 header)")
+    reader = STEPCAFControl_Reader()
+    reader.SetNameMode(True)
+    reader.SetColorMode(True)
+    try:
+        with _occ.quiet_kernel():
+            status = reader.ReadFile(str(p))
+    except Standard_Failure as exc:
+        raise CadError(f"{p}: STEP reader raised: {exc}") from exc
+    if status != IFSelect_ReturnStatus.IFSelect_RetDone:
+        raise CadError(f"{p}: unreadable STEP file ({status})")
+    app = XCAFApp_Application.GetApplication_s()
+    doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
+    app.InitDocument(doc)
+    with _occ.quiet_kernel():
+        transferred = reader.Transfer(doc)
+    if not transferred:
+        raise CadError(f"{p}: STEP transfer failed")
+    shape_tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    free = TDF_LabelSequence()
+    shape_tool.GetFreeShapes(free)
+
+    out: list[tuple[str, TopoDS_Shape]] = []
+
+    def visit(label: TDF_Label, name: str) -> None:
+        if XCAFDoc_ShapeTool.IsAssembly_s(label):
+            comps = TDF_LabelSequence()
+            XCAFDoc_ShapeTool.GetComponents_s(label, comps, False)
+            for k in range(1, comps.Length() + 1):
+                comp = comps.Value(k)
+                ref = TDF_Label()
+                target = ref if XCAFDoc_ShapeTool.GetReferredShape_s(comp, ref) else comp
+                visit(target, _label_name(target) or _label_name(comp))
+            return
+        shape = XCAFDoc_ShapeTool.GetShape_s(label)
+        for solid in _occ.solids(shape) or [shape]:
+            out.append((name, solid))
+
+    for k in range(1, free.Length() + 1):
+        lab = free.Value(k)
+        visit(lab, _label_name(lab))
+    if not out:
+        raise CadError(f"{p}: STEP file holds no shapes")
+    return out
+
+
+def read_iges(path: str | os.PathLike[str]) -> list[TopoDS_Shape]:
+    """Read an IGES file into its list of solids, in file order.
+
+    Raises :class:`CadError` if the file is missing, not IGES, or holds no
+    solid (e.g. an IGES written in faces mode 0).
+    """
+    p = _check_readable(path)
+    with open(p, "rb") as fh:
+        first = fh.readline()
+    if len(first.rstrip(b"\r\n")) != 80 or first[72:73] != b"S":
+        raise CadError(f"{p}: not an IGES file (first record is not an 80-column start record)")
+    IGESControl_Controller.Init_s()
+    reader = IGESControl_Reader()
+    try:
+        with _occ.quiet_kernel():
+            status = reader.ReadFile(str(p))
+            if status == IFSelect_ReturnStatus.IFSelect_RetDone:
+                reader.TransferRoots()
+    except Standard_Failure as exc:
+        raise CadError(f"{p}: IGES reader raised: {exc}") from exc
+    if status != IFSelect_ReturnStatus.IFSelect_RetDone:
+        raise CadError(f"{p}: unreadable IGES file ({status})")
+    out: list[TopoDS_Shape] = []
+    for k in range(1, reader.NbShapes() + 1):
+        out.extend(_occ.solids(reader.Shape(k)))
+    if not out:
+        raise CadError(f"{p}: IGES file holds no solid (written in faces mode?)")
+    return out
+
+
+def iges_entity_counts(path: str | os.PathLike[str]) -> dict[int, int]:
+    """Count entity types in an IGES file's directory-entry section.
+
+    Each entity has two 'D' records; the type number is in columns 1-8 of the
+    first. E.g. ``{186: 2, 514: 2, 510: 68, 128: 64, ...}``.
+    """
+    counts: Counter[int] = Counter()
+    with open(path, "rb") as fh:
+        d_line = 0
+        for line in fh:
+            if line[72:73] == b"D":
+                if d_line % 2 == 0:
+                    counts[int(line[0:8])] += 1
+                d_line += 1
+    return dict(sorted(counts.items()))

@@ -1,0 +1,293 @@
+"""The cost function F = alpha F_distance + beta F_bending + gamma F_length.
+
+Pure numpy. Every term returns its value and its exact gradient with respect
+to the control points; :func:`total_energy` pulls the sum back to the free
+variables, in the ``fun(x) -> (f, grad)`` form scipy's ``jac=True`` expects.
+
+Terms (R = yarn radius, D = 2 R + contact gap):
+
+* F_distance = sum over designed contacts ((d - D) / R)^2
+  + penetration * sum over close sample pairs (max(0, D - d) / R)^2.
+  For a contact, d is the exact local minimum distance between the two
+  centrelines near their crossing in the XY projection (Newton-refined closest
+  points; by the envelope theorem its gradient is that of |C_a(u_a) - C_b(u_b)|
+  at the fixed minimizing parameters). Designed contacts are the crossings in
+  the XY projection between different yarns; a contact that separates costs,
+  and an interpenetration anywhere costs ``penetration`` times more.
+* F_bending = ell * sum over splines of the integral of curvature^2 over arc
+  length (ell = course spacing, to make it dimensionless), plus a barrier on
+  curvature above 1 / (curvature_radius * R) that keeps the swept tube from
+  folding.
+* F_length = sum over length groups ((L - L0) / L0)^2.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .curveset import CurveSet
+from scipy.spatial import cKDTree
+
+from .proximity import MIN_YARN_SEPARATION, ClosePairs, find_close_pairs, refine_closest
+from .spline import FloatArray, gauss_points, segment_weights
+
+
+@dataclass(frozen=True)
+class EnergyWeights:
+    """Weights of the cost function; part of the cache key.
+
+    ``alpha``, ``beta``, ``gamma`` as in the paper (distance, bending, length);
+    ``penetration``: how much more an interpenetration costs than a separated
+    contact; ``curvature``: weight of the curvature barrier, active where the
+    radius of curvature drops below ``curvature_radius`` R.
+    """
+
+    alpha: float = 1.0e3
+    beta: float = 1.0
+    gamma: float = 1.0e3
+    penetration: float = 100.0
+    curvature: float = 1.0e3
+    curvature_radius: float = 1.35
+
+
+DEFAULT_WEIGHTS = EnergyWeights()
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A designed contact: two pieces and seed parameters of their closest points."""
+
+    piece_a: int
+    u_a: float
+    piece_b: int
+    u_b: float
+
+
+@dataclass(frozen=True)
+class EnergyTerms:
+    distance: float
+    contact: float
+    penetration: float
+    bending: float
+    curvature: float
+    length: float
+    total: float
+
+
+_GT, _GW = gauss_points(1)  # 10 Gauss points per segment
+_W1 = segment_weights(_GT, 1)
+_W2 = segment_weights(_GT, 2)
+
+
+def _scatter(node_grad: FloatArray, cs: CurveSet, seg: np.ndarray, w: FloatArray, vec: FloatArray) -> None:
+    """node_grad[window(seg)] += w[:, j] * vec for each of the 4 window nodes."""
+    idx = cs.seg_window[seg]  # (m, 4)
+    contrib = w[:, :, None] * vec[:, None, :]  # (m, 4, 3)
+    np.add.at(node_grad, idx.reshape(-1), contrib.reshape(-1, 3))
+
+
+def bending_terms(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, ell: float, kappa_max: float, w_curv: float) -> tuple[float, float]:
+    """Bending energy and curvature barrier of the active segments."""
+    act = np.flatnonzero(cs.seg_active)
+    win = nodes[cs.seg_window[act]]  # (s, 4, 3)
+    d1 = np.einsum("qj,sjd->sqd", _W1, win)
+    d2 = np.einsum("qj,sjd->sqd", _W2, win)
+    c = np.cross(d1, d2)
+    n = np.einsum("sqd,sqd->sq", c, c)
+    s = np.einsum("sqd,sqd->sq", d1, d1)
+    d2xc = np.cross(d2, c)
+    cxd1 = np.cross(c, d1)
+    # Bending: f = n s^-5/2 (kappa^2 |C'|), integrated with the Gauss weights.
+    s52 = s ** -2.5
+    f = n * s52
+    e_bend = ell * float((f @ _GW).sum())
+    wq = (ell * _GW)[None, :, None]
+    g1 = wq * (2.0 * s52[..., None] * d2xc - 5.0 * (n * s52 / s)[..., None] * d1)
+    g2 = wq * (2.0 * s52[..., None] * cxd1)
+    # Curvature barrier on kappa^2 = n s^-3 above kappa_max^2.
+    k2 = n / s**3
+    excess = np.maximum(0.0, k2 / kappa_max**2 - 1.0)
+    e_curv = w_curv * float(((excess**2) @ _GW).sum())
+    dphi = (w_curv * 2.0 * excess / kappa_max**2 * _GW[None, :])[..., None]
+    g1 += dphi * (2.0 * s[..., None] ** -3 * d2xc - 6.0 * (n / s**4)[..., None] * d1)
+    g2 += dphi * (2.0 * s[..., None] ** -3 * cxd1)
+    gwin = np.einsum("qj,sqd->sjd", _W1, g1) + np.einsum("qj,sqd->sjd", _W2, g2)
+    np.add.at(node_grad, cs.seg_window[act].reshape(-1), gwin.reshape(-1, 3))
+    return e_bend, e_curv
+
+
+def group_lengths(cs: CurveSet, nodes: FloatArray) -> FloatArray:
+    """Current length of every length group: (g,) float."""
+    out = np.empty(len(cs.length_groups))
+    for k, g in enumerate(cs.length_groups):
+        seg = cs.piece_seg0[g.piece] + g.first_segment + np.arange(g.n_segments)
+        d1 = np.einsum("qj,sjd->sqd", _W1, nodes[cs.seg_window[seg]])
+        out[k] = float((np.linalg.norm(d1, axis=2) @ _GW).sum())
+    return out
+
+
+def length_term(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray) -> float:
+    e = 0.0
+    for g in cs.length_groups:
+        seg = cs.piece_seg0[g.piece] + g.first_segment + np.arange(g.n_segments)
+        win = nodes[cs.seg_window[seg]]
+        d1 = np.einsum("qj,sjd->sqd", _W1, win)
+        speed = np.linalg.norm(d1, axis=2)
+        L = float((speed @ _GW).sum())
+        rel = (L - g.target) / g.target
+        e += rel * rel
+        coef = 2.0 * rel / g.target
+        gd1 = coef * _GW[None, :, None] * d1 / speed[..., None]
+        gwin = np.einsum("qj,sqd->sjd", _W1, gd1)
+        np.add.at(node_grad, cs.seg_window[seg].reshape(-1), gwin.reshape(-1, 3))
+    return e
+
+
+def track_crossings(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, ...], iterations: int = 12) -> tuple[FloatArray, FloatArray]:
+    """Parameters (u_a, u_b) where each contact's two curves cross in the XY
+    projection: Newton's method on C_a,xy(u_a) = C_b,xy(u_b) from the seeds.
+
+    A transversal crossing moves smoothly with the control points, so the
+    contact it defines does too.
+    """
+    pa = np.array([c.piece_a for c in contacts])
+    pb = np.array([c.piece_b for c in contacts])
+    ua = np.array([c.u_a for c in contacts], dtype=float)
+    ub = np.array([c.u_b for c in contacts], dtype=float)
+    hi_a = cs.piece_n_segments[pa].astype(float)
+    hi_b = cs.piece_n_segments[pb].astype(float)
+    for _ in range(iterations):
+        ca, _, _ = cs.evaluate(nodes, pa, ua)
+        cb, _, _ = cs.evaluate(nodes, pb, ub)
+        da, _, _ = cs.evaluate(nodes, pa, ua, 1)
+        db, _, _ = cs.evaluate(nodes, pb, ub, 1)
+        r = (ca - cb)[:, :2]
+        # J = [da_xy, -db_xy]; solve J s = -r.
+        j11, j21 = da[:, 0], da[:, 1]
+        j12, j22 = -db[:, 0], -db[:, 1]
+        det = j11 * j22 - j12 * j21
+        det = np.where(np.abs(det) < 1e-12, 1e-12, det)
+        sa = -(j22 * r[:, 0] - j12 * r[:, 1]) / det
+        sb = -(-j21 * r[:, 0] + j11 * r[:, 1]) / det
+        ua = np.clip(ua + np.clip(sa, -0.5, 0.5), 0.0, hi_a)
+        ub = np.clip(ub + np.clip(sb, -0.5, 0.5), 0.0, hi_b)
+    return ua, ub
+
+
+def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, ...]) -> ClosePairs:
+    """Refined closest points of the designed contacts.
+
+    Each contact follows its crossing in the XY projection
+    (:func:`track_crossings`); its distance is the local minimum of the 3-D
+    distance that Newton's method reaches from that crossing.
+    """
+    if not contacts:
+        z = np.zeros(0)
+        zi = np.zeros(0, dtype=np.int64)
+        return ClosePairs(zi, z, zi, z, np.zeros((0, 3)), np.zeros((0, 3)), z)
+    pa = np.array([c.piece_a for c in contacts])
+    pb = np.array([c.piece_b for c in contacts])
+    ua0, ub0 = track_crossings(cs, nodes, contacts)
+    ua, ub = refine_closest(cs, nodes, pa, ua0, pb, ub0)
+    pa_pt, _, _ = cs.evaluate(nodes, pa, ua)
+    pb_pt, _, _ = cs.evaluate(nodes, pb, ub)
+    return ClosePairs(pa, ua, pb, ub, pa_pt, pb_pt, np.linalg.norm(pa_pt - pb_pt, axis=1))
+
+
+def _pair_gradient(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, pairs: ClosePairs, dE_dd: FloatArray) -> None:
+    if pairs.size == 0:
+        return
+    _, sa, wa = cs.evaluate(nodes, pairs.piece_a, pairs.u_a)
+    _, sb, wb = cs.evaluate(nodes, pairs.piece_b, pairs.u_b)
+    diff = pairs.point_a - pairs.point_b
+    unit = diff / np.maximum(pairs.distance, 1e-300)[:, None]
+    vec = dE_dd[:, None] * unit
+    _scatter(node_grad, cs, sa, wa, vec)
+    _scatter(node_grad, cs, sb, wb, -vec)
+
+
+#: Samples per segment for the interpenetration term.
+PENETRATION_SAMPLES = 8
+_PT = (np.arange(PENETRATION_SAMPLES) + 0.5) / PENETRATION_SAMPLES
+_PW = segment_weights(_PT, 0)
+
+
+def penetration_term(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, D: float, R: float, weight: float) -> float:
+    """weight * sum over sample pairs closer than D of ((D - d) / R)^2.
+
+    Pairs of samples on different yarns, or on one yarn far apart along it
+    (:data:`~knitcad.proximity.MIN_YARN_SEPARATION`), at least one on an active
+    piece. A sum over sample pairs (rather than over local minima of the
+    distance, which appear and vanish) is continuously differentiable, which
+    the quasi-Newton line search needs; the designed contacts' exact minima are
+    held by the contact term, and the final checks measure exact minima.
+    """
+    q = PENETRATION_SAMPLES
+    pts = np.einsum("qj,sjd->sqd", _PW, nodes[cs.seg_window]).reshape(-1, 3)
+    pairs = cKDTree(pts).query_pairs(D, output_type="ndarray")
+    if pairs.size == 0:
+        return 0.0
+    sa, sb = pairs[:, 0] // q, pairs[:, 1] // q
+    keep = (cs.seg_course[sa] != cs.seg_course[sb]) | (np.abs(cs.seg_pos[sa] - cs.seg_pos[sb]) >= MIN_YARN_SEPARATION)
+    keep &= cs.seg_active[sa] | cs.seg_active[sb]
+    pairs, sa, sb = pairs[keep], sa[keep], sb[keep]
+    if pairs.size == 0:
+        return 0.0
+    diff = pts[pairs[:, 0]] - pts[pairs[:, 1]]
+    d = np.linalg.norm(diff, axis=1)
+    pen = (D - d) / R
+    e = weight * float(pen @ pen)
+    vec = (-2.0 * weight * pen / R / np.maximum(d, 1e-300))[:, None] * diff
+    wa = _PW[pairs[:, 0] % q]
+    wb = _PW[pairs[:, 1] % q]
+    _scatter(node_grad, cs, sa, wa, vec)
+    _scatter(node_grad, cs, sb, wb, -vec)
+    return e
+
+
+def total_energy(
+    x: FloatArray,
+    cs: CurveSet,
+    contacts: tuple[Contact, ...],
+    radius: float,
+    contact_distance: float,
+    ell: float,
+    weights: EnergyWeights = DEFAULT_WEIGHTS,
+    with_terms: bool = False,
+):
+    """F(x) and its gradient (n,); with ``with_terms`` also an :class:`EnergyTerms`."""
+    nodes = cs.nodes(x)
+    G = np.zeros_like(nodes)
+    R, D = radius, contact_distance
+    # Designed contacts: two-sided.
+    cp = contact_distances(cs, nodes, contacts)
+    dev = (cp.distance - D) / R
+    e_contact = float(dev @ dev)
+    _pair_gradient(cs, nodes, G, cp, weights.alpha * 2.0 * dev / R)
+    # Interpenetration anywhere (designed contacts included): the smooth
+    # sample-pair term, plus the exact local minima for what falls between
+    # samples (near the optimum those are rare and shallow, so the small jumps
+    # a vanishing minimum causes do not trouble the line search).
+    e_pen = penetration_term(cs, nodes, G, D, R, weights.alpha * weights.penetration) / weights.alpha
+    close = find_close_pairs(cs, nodes, D)
+    pen = np.maximum(0.0, D - close.distance) / R
+    e_pen += weights.penetration * float(pen @ pen)
+    _pair_gradient(cs, nodes, G, close, -weights.alpha * weights.penetration * 2.0 * pen / R)
+    Gb = np.zeros_like(nodes)
+    e_bend, e_curv = bending_terms(cs, nodes, Gb, ell, 1.0 / (weights.curvature_radius * R), weights.curvature)
+    G += weights.beta * Gb
+    Gl = np.zeros_like(nodes)
+    e_len = length_term(cs, nodes, Gl)
+    G += weights.gamma * Gl
+    e_dist = e_contact + e_pen
+    f = weights.alpha * e_dist + weights.beta * (e_bend + e_curv) + weights.gamma * e_len
+    grad = cs.pull_back(G)
+    if with_terms:
+        terms = EnergyTerms(
+            distance=e_dist, contact=e_contact, penetration=e_pen, bending=e_bend,
+            curvature=e_curv, length=e_len, total=f,
+        )
+        return f, grad, terms
+    return f, grad

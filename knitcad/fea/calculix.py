@@ -1,0 +1,245 @@
+"""Run CalculiX (``ccx``) on an input deck and read back the reaction forces.
+
+:func:`run_calculix` runs ``ccx -i <job>`` in a work directory (with
+``OMP_NUM_THREADS``), under a timeout, and checks that the job finished:
+return code 0, ``Job finished`` in its output, no ``*ERROR`` line, and the
+``.sta`` file reaching the end of the step. It parses the total forces that
+``*NODE PRINT, NSET=..., TOTALS=ONLY`` with ``RF`` writes to the ``.dat`` file.
+Any failure raises :class:`CalculixError` (a :class:`~knitcad.errors.MeshError`)
+with the tail of the solver output.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MeshError
+
+__all__ = ["CalculixError", "CalculixResult", "run_calculix", "parse_dat_totals", "parse_sta"]
+
+
+class CalculixError(MeshError):
+    """CalculiX is missing, failed, did not converge or timed out."""
+
+
+@dataclass(frozen=True, eq=False)
+class CalculixResult:
+    """Outcome of one CalculiX job.
+
+    ``reaction_forces`` maps a node set name (upper case, as CalculiX prints
+    it) to its total force (fx, fy, fz) at the last output time;
+    ``history`` maps it to ``(times, forces)`` arrays of every increment.
+    ``increments`` lists ``(increment, attempts, iterations, total time)`` from
+    the ``.sta`` file.
+    """
+
+    jobname: str
+    workdir: Path
+    returncode: int
+    wall_time: float
+    final_time: float
+    reaction_forces: dict[str, np.ndarray]
+    history: dict[str, tuple[np.ndarray, np.ndarray]]
+    increments: list[tuple[int, int, int, float]] = field(default_factory=list)
+    stdout_tail: str = ""
+
+    @property
+    def dat_path(self) -> Path:
+        return self.workdir / f"{self.jobname}.dat"
+
+    @property
+    def frd_path(self) -> Path:
+        return self.workdir / f"{self.jobname}.frd"
+
+    def reaction(self, *sets: str) -> np.ndarray:
+        """Sum of the final total forces of the given node sets."""
+        return np.sum([self.reaction_forces[s.upper()] for s in sets], axis=0)
+
+
+_TOTAL_RE = re.compile(
+    r"total force \(fx,fy,fz\) for set (\S+) and time\s+(\S+)\s*\n\s*\n?"
+    r"\s*(\S+)\s+(\S+)\s+(\S+)",
+    re.IGNORECASE,
+)
+
+
+def _float(s: str) -> float:
+    # Fortran may write 1.0-100 for 1.0E-100
+    try:
+        return float(s)
+    except ValueError:
+        m = re.match(r"^([-+]?\d*\.?\d+)([-+]\d+)$", s)
+        if m:
+            return float(m.group(1) + "E" + m.group(2))
+        raise
+
+
+def parse_dat_totals(text: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """``{set: (times (k,), forces (k, 3))}`` from a CalculiX .dat file's
+    ``total force (fx,fy,fz) for set ... and time ...`` blocks."""
+    acc: dict[str, tuple[list[float], list[list[float]]]] = {}
+    for m in _TOTAL_RE.finditer(text):
+        name = m.group(1).upper()
+        t = _float(m.group(2))
+        f = [_float(m.group(k)) for k in (3, 4, 5)]
+        ts, fs = acc.setdefault(name, ([], []))
+        ts.append(t)
+        fs.append(f)
+    return {k: (np.array(ts), np.array(fs).reshape(-1, 3)) for k, (ts, fs) in acc.items()}
+
+
+def parse_sta(text: str) -> list[tuple[int, int, int, float]]:
+    """Converged increments ``(inc, attempts, iterations, total time)`` from a .sta file."""
+    rows = []
+    for line in text.splitlines():
+        parts = line.split()
+        if len(parts) >= 7 and parts[0].isdigit() and parts[1].isdigit():
+            try:
+                rows.append((int(parts[1]), int(parts[2].rstrip("U")), int(parts[3]), _float(parts[4])))
+            except ValueError:
+                continue
+    return rows
+
+
+def _total_step_time(deck: str) -> float | None:
+    """Sum of the ``*STATIC`` step periods of a deck (None if it has none)."""
+    lines = [ln.strip() for ln in deck.splitlines() if ln.strip() and not ln.startswith("**")]
+    total, found = 0.0, False
+    for k, ln in enumerate(lines):
+        if ln.upper().split(",")[0].strip() == "*STATIC":
+            found = True
+            period = 1.0
+            if k + 1 < len(lines) and not lines[k + 1].startswith("*"):
+                fields = [f.strip() for f in lines[k + 1].split(",")]
+                if len(fields) > 1 and fields[1]:
+                    period = _float(fields[1])
+            total += period
+    return total if found else None
+
+
+def _tail(text: str, n: int = 25) -> str:
+    return "\n".join(text.strip().splitlines()[-n:])
+
+
+def run_calculix(
+    inp_path: str | os.PathLike,
+    workdir: str | os.PathLike | None = None,
+    *,
+    timeout: float = 600,
+    threads: int = 2,
+    ccx: str = "ccx",
+    step_time: float | str | None = "auto",
+) -> CalculixResult:
+    """Run ``ccx -i <job>`` on ``inp_path`` in ``workdir`` and check it.
+
+    Args:
+        inp_path: the ``.inp`` deck; copied into ``workdir`` if it lives elsewhere.
+        workdir: where CalculiX writes ``.dat``/``.frd``/``.sta``/``.cvg``
+            (default: the deck's directory).
+        timeout: seconds before the solver is killed.
+        threads: ``OMP_NUM_THREADS`` (and ``CCX_NPROC_EQUATION_SOLVER``).
+        ccx: the executable (name on PATH or path).
+        step_time: the total time the ``.sta`` file must reach (within 1e-6):
+            ``"auto"`` sums the periods of the deck's ``*STATIC`` steps
+            (default 1.0 each), a number is taken as is, None skips the check.
+
+    Raises:
+        CalculixError: ccx missing, nonzero exit, ``*ERROR`` in the output,
+            no ``Job finished``, step not completed, timeout, or no reaction
+            totals in the ``.dat`` file.
+    """
+    exe = shutil.which(ccx)
+    if exe is None:
+        raise CalculixError(f"CalculiX executable '{ccx}' not found on PATH")
+    inp = Path(inp_path).resolve()
+    if not inp.is_file():
+        raise CalculixError(f"no such input deck: {inp}")
+    wd = Path(workdir).resolve() if workdir is not None else inp.parent
+    wd.mkdir(parents=True, exist_ok=True)
+    job = inp.stem
+    if inp.parent != wd:
+        shutil.copyfile(inp, wd / inp.name)
+    for ext in (".dat", ".sta", ".cvg", ".frd"):
+        try:
+            (wd / f"{job}{ext}").unlink()
+        except FileNotFoundError:
+            pass
+    env = dict(os.environ)
+    env["OMP_NUM_THREADS"] = str(int(threads))
+    env["CCX_NPROC_EQUATION_SOLVER"] = str(int(threads))
+    t0 = time.monotonic()
+    try:
+        proc = subprocess.run(
+            [exe, "-i", job],
+            cwd=wd,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            timeout=timeout,
+            text=True,
+            errors="replace",
+        )
+    except subprocess.TimeoutExpired as exc:
+        out = exc.stdout or ""
+        if isinstance(out, bytes):
+            out = out.decode(errors="replace")
+        raise CalculixError(
+            f"CalculiX timed out after {timeout:g} s on {inp.name}:\n{_tail(out)}"
+        ) from None
+    wall = time.monotonic() - t0
+    out = proc.stdout or ""
+    sta_file = wd / f"{job}.sta"
+    sta_text = sta_file.read_text(errors="replace") if sta_file.exists() else ""
+    errors = [ln.strip() for ln in out.splitlines() if "*ERROR" in ln]
+    if proc.returncode != 0 or errors or "Job finished" not in out:
+        why = "; ".join(
+            ([f"exit code {proc.returncode}"] if proc.returncode != 0 else [])
+            + errors[:1]
+            + (["no 'Job finished' in the output"] if "Job finished" not in out else [])
+        )
+        raise CalculixError(
+            f"CalculiX failed on {inp.name} ({why}):\n{_tail(out)}"
+            + (f"\n--- {job}.sta ---\n{_tail(sta_text, 8)}" if sta_text else "")
+        )
+    if step_time == "auto":
+        step_time = _total_step_time(inp.read_text(errors="replace"))
+    increments = parse_sta(sta_text)
+    final_time = increments[-1][3] if increments else math.nan
+    if step_time is not None and not (increments and abs(final_time - step_time) <= 1e-6 * max(1.0, step_time)):
+        raise CalculixError(
+            f"CalculiX did not complete the step on {inp.name}: reached time "
+            f"{final_time:g} of {step_time:g}:\n{_tail(sta_text, 8)}\n{_tail(out, 10)}"
+        )
+    dat_file = wd / f"{job}.dat"
+    dat = dat_file.read_text(errors="replace") if dat_file.exists() else ""
+    history = parse_dat_totals(dat)
+    if not history:
+        raise CalculixError(
+            f"CalculiX wrote no reaction totals to {dat_file.name} "
+            f"(needs *NODE PRINT, NSET=..., TOTALS=ONLY with RF):\n{_tail(out, 10)}"
+        )
+    final = {k: fs[-1].copy() for k, (ts, fs) in history.items()}
+    for k, v in final.items():
+        if not np.all(np.isfinite(v)):
+            raise CalculixError(f"CalculiX reaction total of set {k} is not finite: {v}")
+    return CalculixResult(
+        jobname=job,
+        workdir=wd,
+        returncode=proc.returncode,
+        wall_time=wall,
+        final_time=final_time,
+        reaction_forces=final,
+        history=history,
+        increments=increments,
+        stdout_tail=_tail(out, 15),
+    )

@@ -1,0 +1,203 @@
+"""Swept yarn solids on synthetic centrelines (the real knit geometry is built
+elsewhere; these paths exercise the kernel the same way).
+
+Also holds the synthetic path builders used by the other CAD test modules.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from knitcad.cad import SweepError, YarnSolid, sweep_fabric, sweep_piece, sweep_yarn
+from knitcad.cad import _occ
+from knitcad.centreline import YarnPath
+from knitcad.params import Tolerances
+
+R = 0.75
+TOL = Tolerances()
+
+
+def closed_polygon(points: np.ndarray) -> np.ndarray:
+    """Catmull-Rom polygon interpolating ``points`` (n, 3), with linearly
+    extrapolated end points (zero curvature at the ends)."""
+    return np.vstack([2 * points[0] - points[1], points, 2 * points[-1] - points[-2]])
+
+
+def wavy_course(name: str = "course_00", course: int = 0, seg_per_stitch: int = 8) -> YarnPath:
+    """x = 0..80 step 2.5, y = 3 sin(x/5), z = 0.8 sin(x/7): 32 segments.
+
+    Minimum radius of curvature ~8.4 (>> R), so the sweep is well posed.
+    """
+    x = np.arange(0.0, 80.0 + 1e-9, 2.5)
+    pts = np.stack([x, 3 * np.sin(x / 5), 0.8 * np.sin(x / 7)], axis=1)
+    cp = closed_polygon(pts)
+    n_seg = cp.shape[0] - 3
+    breaks = np.unique(np.r_[np.arange(0, n_seg, seg_per_stitch), n_seg])
+    return YarnPath(name, course, cp, breaks)
+
+
+def _rotation() -> np.ndarray:
+    """A fixed, generic rotation (35 deg about X, then 25 deg about Y) so that
+    the axis-aligned boxes of the crossing courses overlap."""
+    a, b = math.radians(35.0), math.radians(25.0)
+    rx = np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+    ry = np.array([[math.cos(b), 0, math.sin(b)], [0, 1, 0], [-math.sin(b), 0, math.cos(b)]])
+    return ry @ rx
+
+
+def crossing_courses(distance: float, n_stitches: int = 4, seg_per_stitch: int = 8) -> tuple[YarnPath, YarnPath]:
+    """Two wavy courses whose centrelines are exactly ``distance`` apart.
+
+    Before rotation, course A is (x, 3 sin(x/5), +d/2 + 0.004 x^2) and course
+    B is (3 sin(y/5), y, -d/2 - 0.004 y^2), both sampled at uniform steps with
+    the crossing (0, 0) a control point. Uniform Catmull-Rom reproduces the
+    linear x (resp. y) and quadratic z exactly, so z_A >= d/2 and z_B <= -d/2
+    on the curves with equality only at the crossing: the minimum distance is
+    exactly d, attained at (0, 0, +-d/2). A rigid rotation keeps distances.
+    The crossing lies in stitch 1 of course_00 (control point 12) and stitch 2
+    of course_01 (control point 20), inside the stitch, not at a break.
+    """
+    rot = _rotation()
+    k = np.arange(n_stitches * seg_per_stitch + 1, dtype=float)
+    x = (k - 12) * 2.5
+    a = np.stack([x, 3 * np.sin(x / 5), distance / 2 + 0.004 * x**2], axis=1) @ rot.T
+    y = (k - 20) * 2.5
+    b = np.stack([3 * np.sin(y / 5), y, -distance / 2 - 0.004 * y**2], axis=1) @ rot.T
+    breaks = np.arange(n_stitches + 1) * seg_per_stitch
+    return (
+        YarnPath("course_00", 0, closed_polygon(a), breaks),
+        YarnPath("course_01", 1, closed_polygon(b), breaks),
+    )
+
+
+def hairpin(name: str = "course_07", bend_radius: float = 0.5) -> YarnPath:
+    """A half circle of radius ``bend_radius`` (< R): the tube must fold."""
+    th = np.arange(7) * (math.pi / 6)
+    pts = np.stack([bend_radius * np.cos(th), bend_radius * np.sin(th), 0 * th], axis=1)
+    cp = closed_polygon(pts)
+    return YarnPath(name, 7, cp, np.array([0, cp.shape[0] - 3]))
+
+
+@pytest.fixture(scope="module")
+def wavy_solid() -> YarnSolid:
+    return sweep_yarn(wavy_course(), R)
+
+
+def test_wavy_course_is_valid_closed_and_capped(wavy_solid: YarnSolid) -> None:
+    s = wavy_solid
+    assert s.name == "course_00" and s.course == 0
+    assert s.shape.ShapeType().name == "TopAbs_SOLID"
+    assert _occ.is_valid(s.shape)
+    assert _occ.free_edge_count(s.shape) == 0
+    assert not _occ.self_interference_faults(s.shape)
+    caps = _occ.planar_faces(s.shape)
+    assert len(caps) == 2
+    for cap in caps:
+        # A planar disk of radius R; 1e-9 relative is integration noise.
+        assert _occ.area(cap) == pytest.approx(math.pi * R * R, rel=1e-9)
+    # One swept face per Bezier segment plus the two caps: the wire really
+    # had one edge per segment.
+    assert len(_occ.faces(s.shape)) == wavy_course().n_segments + 2
+
+
+def test_wavy_course_volume_and_area(wavy_solid: YarnSolid) -> None:
+    s = wavy_solid
+    path = wavy_course()
+    assert s.centreline_length == pytest.approx(path.length, rel=1e-12)
+    assert s.expected_volume == pytest.approx(math.pi * R * R * path.length, rel=1e-12)
+    # The design tolerance is 0.2 % (Tolerances.solid_volume/area); the
+    # corrected-Frenet sweep of a path with curvature radius >> R is
+    # accurate to ~1e-7, so assert both the design bound and a tight one
+    # that would catch a sweep silently losing accuracy.
+    assert abs(s.volume_error) <= TOL.solid_volume
+    assert abs(s.area_error) <= TOL.solid_area
+    assert abs(s.volume_error) < 1e-5
+    assert abs(s.area_error) < 1e-5
+
+
+def test_volume_cross_check_by_tessellation(wavy_solid: YarnSolid) -> None:
+    # Independent estimate: divergence theorem on the BRepMesh triangulation.
+    # An inscribed mesh with sagitta 0.01 on R = 0.75 loses ~(2/3)(0.01/0.75)
+    # = 0.9 % at most per facet, ~0.35 % observed; 1 % is the brief's bound.
+    v_mesh = _occ.mesh_volume(wavy_solid.shape, 0.01)
+    assert v_mesh == pytest.approx(wavy_solid.volume, rel=1e-2)
+    assert v_mesh < wavy_solid.volume  # inscribed facets: always short
+
+
+def test_sweep_piece_matches_stitch_lengths() -> None:
+    path = wavy_course()
+    lengths = path.stitch_lengths()
+    for i in (0, path.n_stitches - 1):
+        piece = sweep_piece(path.stitch_bezier(i), R, f"{path.name}/stitch_{i:02d}", path.course,
+                            check_self_interference=False)
+        # bezier_length uses the same Gauss rule as CatmullRom.segment_lengths.
+        assert piece.centreline_length == pytest.approx(lengths[i], rel=1e-10)
+        assert abs(piece.volume_error) < 1e-5
+        assert _occ.free_edge_count(piece.shape) == 0
+
+
+def test_sweep_fabric_progress_and_order() -> None:
+    paths = [wavy_course("course_00", 0), wavy_course("course_01", 1)]
+    calls: list[tuple[str, int, int]] = []
+    solids = sweep_fabric(paths, R, progress=lambda s, k, n: calls.append((s, k, n)),
+                          check_self_interference=False)
+    assert [s.name for s in solids] == ["course_00", "course_01"]
+    assert calls == [("sweep", 0, 2), ("sweep", 1, 2), ("sweep", 2, 2)]
+
+
+def test_bend_tighter_than_radius_is_rejected_before_the_kernel() -> None:
+    with pytest.raises(SweepError) as info:
+        sweep_yarn(hairpin(), R)
+    assert info.value.course == "course_07"
+    assert info.value.stage == "wire"
+    assert "course_07" in str(info.value)
+
+
+def test_bend_tighter_than_radius_is_caught_by_the_kernel_checks() -> None:
+    # With the numpy curvature pre-check off, the sweep itself "succeeds" as a
+    # valid-looking solid; BOPAlgo_ArgumentAnalyzer must catch the fold
+    # (volume and area identities still hold for a folded tube: they count
+    # the overlap twice). Takes ~5 s.
+    with pytest.raises(SweepError) as info:
+        sweep_yarn(hairpin(), R, check_curvature=False)
+    assert info.value.course == "course_07"
+    assert info.value.stage in {"sweep", "solid", "validity", "free-edges", "self-interference"}
+
+
+def test_bad_input_raises_sweep_error() -> None:
+    bez = wavy_course().bezier
+    with pytest.raises(SweepError) as info:
+        sweep_piece(bez, -1.0, "course_03")
+    assert info.value.stage == "wire" and info.value.course == "course_03"
+    with pytest.raises(SweepError):
+        sweep_piece(bez[:, :3], R, "course_03")
+
+
+def test_wrong_expected_length_is_caught_by_the_volume_check() -> None:
+    # The volume identity is what catches a sweep that "succeeds" wrongly;
+    # a 1 % error in L must trip the 0.2 % tolerance.
+    path = wavy_course()
+    with pytest.raises(SweepError) as info:
+        sweep_piece(path.bezier, R, "course_00", length=1.01 * path.length, check_self_interference=False)
+    assert info.value.stage == "volume"
+
+
+def test_yarn_solid_pickles_exactly(wavy_solid: YarnSolid) -> None:
+    import pickle
+
+    back = pickle.loads(pickle.dumps(wavy_solid))
+    assert back == wavy_solid  # all fields but the shape
+    assert _occ.is_valid(back.shape)
+    # BinTools stores doubles bit-exactly; the volume can differ only in the
+    # last bits of the integration (face order / summation).
+    assert _occ.volume(back.shape) == pytest.approx(wavy_solid.volume, rel=1e-12)
+
+
+def test_sweep_fabric_in_worker_processes() -> None:
+    paths = [wavy_course("course_00", 0), wavy_course("course_01", 1)]
+    solids = sweep_fabric(paths, R, check_self_interference=False, workers=2)
+    assert [s.name for s in solids] == ["course_00", "course_01"]
+    assert all(abs(s.volume_error) < 1e-5 and _occ.is_valid(s.shape) for s in solids)
