@@ -14,3 +14,5 @@ from .errors import (  # noqa: F401
     UsageError,
 )
 from .params import DEFAULT_TOLERANCES, FabricParams, Tolerances  # noqa: F401
+from .pattern import Pattern, Stitch, parse_pattern, preset, read_pattern_file, resolve_pattern  # noqa: F401,E402
+from .model import KnitFabric, build, optimized_cells  # noqa: F401,E402

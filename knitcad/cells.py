@@ -45,7 +45,8 @@ lie in the cell; 0 and 6 are exterior and *linked*:
 
 Locks keep W and C exactly: leg 1 (the sinker) and head 5 (the apex) are locked
 in X and Y -- they sit on the column boundary and the column centre plane -- and
-leg 5 (the neck) is locked in Y. See :data:`N_FREE` for the count.
+the nodes two cells share (sinker, neck) are locked entirely. See
+:data:`N_FREE` for the count and the reasons.
 """
 
 from __future__ import annotations
@@ -208,13 +209,17 @@ NECK_Z_SAME = -1.0
 
 #: Number of free variables per cell. The paper lists 22 (X, Y, Z of leg 2-4
 #: and head 2-4, Y of leg 1 and head 5, X and Z of leg 5). Following the
-#: binding docs, the boundary nodes leg 1 and head 5 are locked in X *and* Y
-#: (that is what keeps W and C exact) and move in Z instead, so the count is
-#: again 3 * 6 + 1 + 1 + 2 = 22: X, Y, Z of leg 2, 3, 4 and head 2, 3, 4; Z of
-#: leg 1; Z of head 5; X and Z of leg 5. When the left neighbour differs, leg 1
-#: must lie on the mid-plane (z = 0) for the knit/purl halves to meet, which
-#: leaves 21.
-N_FREE = 22
+#: binding docs, the boundary nodes are locked in X and Y so W and C stay
+#: exact. Two more locks make cells of different contexts meet exactly: the
+#: sinker (leg 1) and the neck (leg 5 = head 1 of the cell above) are shared by
+#: two cells, so their positions may depend only on the two stitches they
+#: join, never on one cell's optimization -- they are locked to canonical
+#: points (z = 0 where the two stitches differ and the yarn crosses the
+#: mid-plane, a fixed side where they are the same). Otherwise the sinker of one
+#: cell's mirrored right half and the next cell's sinker, or one cell's neck and
+#: the head above it, would disagree once assembled. That leaves X, Y, Z of
+#: leg 2, 3, 4 and head 2, 3, 4 and Z of the apex (head 5): 3 * 6 + 1 = 19.
+N_FREE = 19
 
 
 @dataclass(frozen=True)
@@ -269,13 +274,23 @@ def _flat_index(name: str) -> int:
     return 3 * row + "xyz".index(coord)
 
 
+def _neck_z(relation: Relation, params: FabricParams) -> float:
+    """z of the neck joining a stitch's legs to its head, in the legs' cell frame."""
+    return 0.0 if relation is Relation.DIFFERENT else NECK_Z_SAME * params.yarn_radius
+
+
+def _sinker_z(relation: Relation, params: FabricParams) -> float:
+    """z of the sinker between a stitch and its left neighbour."""
+    return 0.0 if relation is Relation.DIFFERENT else SINKER_Z_SAME * params.yarn_radius
+
+
 def initial_nodes(context: CellContext, params: FabricParams) -> tuple[FloatArray, FloatArray]:
     """Initial interior nodes, unlinked: leg 1..5 (5, 3) and head 2..5 (4, 3)."""
     scale = np.array([params.wale_spacing, params.course_spacing, params.yarn_radius])
     leg = LEG_COEFFS * scale
     head = HEAD_COEFFS * scale
-    leg[0, 2] = 0.0 if context.left is Relation.DIFFERENT else SINKER_Z_SAME * params.yarn_radius
-    leg[4, 2] = 0.0 if context.above is Relation.DIFFERENT else NECK_Z_SAME * params.yarn_radius
+    leg[0, 2] = _sinker_z(context.left, params)
+    leg[4, 2] = _neck_z(context.above, params)
     return leg, head
 
 
@@ -288,11 +303,8 @@ def cell_map(context: CellContext, params: FabricParams) -> CellMap:
     flip_below = -1.0 if context.below is Relation.DIFFERENT else 1.0
 
     names: list[str] = []
-    if context.left is Relation.SAME:
-        names.append("leg1.z")
     for node in ("leg2", "leg3", "leg4"):
         names += [f"{node}.x", f"{node}.y", f"{node}.z"]
-    names += ["leg5.x", "leg5.z"]
     for node in ("head2", "head3", "head4"):
         names += [f"{node}.x", f"{node}.y", f"{node}.z"]
     names.append("head5.z")
@@ -327,8 +339,9 @@ def cell_map(context: CellContext, params: FabricParams) -> CellMap:
     # need no shift in y: the head (course j - 1) continues the legs of the cell
     # below (also course j - 1), and the legs (course j) continue into the head
     # held by the cell above (also course j).
-    # head 1 is leg 5 of the cell below (flipped if that stitch differs).
-    link(("head", 1), ("leg", 5), (1.0, 1.0, flip_below), (0.0, 0.0, 0.0))
+    # head 1 is leg 5 of the cell below: the same canonical neck point, whose
+    # z is set by the relation between the two stitches it joins.
+    link(("head", 1), ("leg", 5), (1.0, 1.0, 0.0), (0.0, 0.0, _neck_z(context.below, params)))
     # leg 0: leg 2 mirrored in x = 0, through z = 0 when the left neighbour differs.
     link(("leg", 0), ("leg", 2), (-1.0, 1.0, flip_left), (0.0, 0.0, 0.0))
     # head 6: head 4 mirrored in the centre plane x = W / 2.

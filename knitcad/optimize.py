@@ -160,12 +160,12 @@ class CellResult:
 #: sliding along its curve barely changes the shape), so the run stops on the
 #: relative change of F, far below what changes the geometry (contacts settle
 #: within 1e-4 R long before).
-LBFGS_OPTIONS = {"maxiter": 1500, "maxcor": 30, "ftol": 1e-9, "gtol": 1e-6}
+LBFGS_OPTIONS = {"maxiter": 1500, "maxcor": 30, "ftol": 1e-7, "gtol": 1e-6}
 
 
-def minimize_energy(fun, x0: FloatArray):
-    """L-BFGS-B on ``fun(x) -> (f, grad)``."""
-    return minimize(fun, x0, jac=True, method="L-BFGS-B", options=LBFGS_OPTIONS)
+def minimize_energy(fun, x0: FloatArray, **options: float):
+    """L-BFGS-B on ``fun(x) -> (f, grad)``; ``options`` override :data:`LBFGS_OPTIONS`."""
+    return minimize(fun, x0, jac=True, method="L-BFGS-B", options={**LBFGS_OPTIONS, **options})
 
 
 def optimize_cell(

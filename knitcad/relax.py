@@ -1,0 +1,161 @@
+"""Fabric relaxation: the cells' energy, minimized once more on the assembled fabric.
+
+Pure numpy/scipy. A cell is optimized against replicas of itself as its
+neighbours, which is exact where every neighbour uses the same cell (jersey,
+rib, garter, seed away from the edges) but not where cells of different
+contexts meet (the paper's random pattern, 2 x 2 rib), nor at the fabric's
+edges. Relaxation starts from the assembled centrelines and minimizes the same
+F = alpha F_distance + beta F_bending + gamma F_length over every control
+point of the fabric, with the same locks (sinker and apex nodes fixed in X and
+Y, necks in Y: W and C stay exact), the contacts being every crossing of two
+courses in the XY projection and the length targets each half-stitch's leg and
+head as assembled. It moves the junctions between unlike cells and the edges;
+where the assembly is already optimal it stops at once.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .curveset import CurveSet, LengthGroup, Piece
+from .energy import DEFAULT_WEIGHTS, Contact, EnergyTerms, EnergyWeights, group_lengths, total_energy
+from .fabric import APEX, NECK_LEFT, NECK_RIGHT, NODES_PER_STITCH, SINKER, Fabric
+from .optimize import minimize_energy
+from .proximity import xy_crossings
+from .spline import FloatArray
+
+
+def _locked_coords(n_cols: int, n_nodes: int) -> dict[int, str]:
+    """Node index -> locked coordinates ('xy' or 'y') of one course polygon."""
+    locked: dict[int, str] = {}
+    for i in range(n_cols):
+        base = 1 + NODES_PER_STITCH * i
+        locked[base + SINKER] = "xy"
+        locked[base + APEX] = "xy"
+        locked[base + NECK_LEFT] = "y"
+        locked[base + NECK_RIGHT] = "y"
+    locked[n_nodes - 2] = "xy"  # end sinker
+    return locked
+
+
+@dataclass(frozen=True)
+class FabricProblem:
+    """The relaxation problem of one fabric."""
+
+    curveset: CurveSet
+    x0: FloatArray
+    contacts: tuple[Contact, ...]
+    n_nodes: tuple[int, ...]
+
+
+def fabric_problem(fabric: Fabric) -> FabricProblem:
+    polys = fabric.polygons
+    W = fabric.params.wale_spacing
+    n_cols = fabric.pattern.n_cols
+    rows, cols, vals = [], [], []
+    offset: list[float] = []
+    x0: list[float] = []
+    pieces = []
+    start = 0
+    for j, poly in enumerate(polys):
+        n = poly.shape[0]
+        locked = _locked_coords(n_cols, n)
+        var = {}
+        for k in range(1, n - 1):
+            for c, coord in enumerate("xyz"):
+                if coord in locked.get(k, ""):
+                    continue
+                var[(k, c)] = len(x0)
+                x0.append(poly[k, c])
+        for k in range(n):
+            for c in range(3):
+                r = 3 * (start + k) + c
+                if k in (0, n - 1):
+                    # Phantom ends: the neighbour node mirrored in the end sinker's plane.
+                    src = 1 + 1 if k == 0 else n - 3
+                    plane = 0.0 if k == 0 else n_cols * W
+                    if (src, c) in var:
+                        rows.append(r)
+                        cols.append(var[(src, c)])
+                        vals.append(-1.0 if c == 0 else 1.0)
+                        offset.append(2.0 * plane if c == 0 else 0.0)
+                    else:
+                        offset.append(2.0 * plane - poly[src, c] if c == 0 else poly[src, c])
+                elif (k, c) in var:
+                    rows.append(r)
+                    cols.append(var[(k, c)])
+                    vals.append(1.0)
+                    offset.append(0.0)
+                else:
+                    offset.append(poly[k, c])
+        pieces.append(Piece(start=start, n_nodes=n, course=j, pos0=0.0, direction=1, active=True, label=f"course_{j:02d}"))
+        start += n
+    n_free = len(x0)
+    matrix = sp.csr_matrix((vals, (rows, cols)), shape=(3 * start, n_free))
+    groups = []
+    for j in range(len(polys)):
+        for i in range(n_cols):
+            for part, name in enumerate(("left leg", "left head", "right head", "right leg")):
+                groups.append(LengthGroup(piece=j, first_segment=NODES_PER_STITCH * i + 4 * part, n_segments=4, target=1.0, label=f"course {j} stitch {i} {name}"))
+    cs = CurveSet(matrix=matrix, offset=np.asarray(offset), pieces=tuple(pieces), length_groups=tuple(groups))
+    x0a = np.asarray(x0)
+    nodes = cs.nodes(x0a)
+    targets = group_lengths(cs, nodes)
+    groups = tuple(LengthGroup(g.piece, g.first_segment, g.n_segments, float(t), g.label) for g, t in zip(groups, targets))
+    cs = CurveSet(matrix=matrix, offset=np.asarray(offset), pieces=tuple(pieces), length_groups=groups)
+    contacts = []
+    for a in range(len(polys)):
+        for b in range(a + 1, len(polys)):
+            for c in xy_crossings(cs, nodes, a, b):
+                contacts.append(Contact(a, c.u_a, b, c.u_b))
+    return FabricProblem(curveset=cs, x0=x0a, contacts=tuple(contacts), n_nodes=tuple(p.shape[0] for p in polys))
+
+
+@dataclass(frozen=True)
+class RelaxResult:
+    fabric: Fabric
+    energy: EnergyTerms
+    initial_energy: EnergyTerms
+    iterations: int
+    evaluations: int
+    converged: bool
+    message: str
+    seconds: float
+    n_free: int
+    n_contacts: int
+
+
+#: The fabric's F is dominated by bending summed over every stitch, so a
+#: relative stop of 1e-6 still resolves contacts far below 1e-3 R.
+RELAX_OPTIONS = {"ftol": 1e-6, "maxiter": 3000}
+
+
+def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS) -> RelaxResult:
+    """Minimize the cost function over the assembled fabric's control points."""
+    t0 = time.perf_counter()
+    prob = fabric_problem(fabric)
+    p = fabric.params
+    R, D, ell = p.yarn_radius, p.contact_distance, p.course_spacing
+    cs = prob.curveset
+
+    def fun(x: FloatArray):
+        return total_energy(x, cs, prob.contacts, R, D, ell, weights)
+
+    _, _, e0 = total_energy(prob.x0, cs, prob.contacts, R, D, ell, weights, with_terms=True)
+    res = minimize_energy(fun, prob.x0, **RELAX_OPTIONS)
+    _, _, e1 = total_energy(res.x, cs, prob.contacts, R, D, ell, weights, with_terms=True)
+    nodes = cs.nodes(res.x)
+    polys, s = [], 0
+    for n in prob.n_nodes:
+        polys.append(nodes[s : s + n].copy())
+        s += n
+    return RelaxResult(
+        fabric=fabric.with_polygons(polys), energy=e1, initial_energy=e0,
+        iterations=int(res.nit), evaluations=int(res.nfev), converged=bool(res.success),
+        message=str(res.message), seconds=time.perf_counter() - t0, n_free=prob.x0.size,
+        n_contacts=len(prob.contacts),
+    )
