@@ -172,7 +172,7 @@ def placement(pattern: Pattern, i: int, j: int) -> CellPlacement:
 # applicable to the design of functional fabrics", Textile Research Journal 17
 # (1947) 123-147): in projection the needle loop (head) is a circular arc of
 # centreline radius about W/4 centred on the wale line, joined by near-straight
-# legs to the sinker arcs at the column boundaries; the loop rises about 2 C
+# legs to the sinker arcs at the column boundaries; the loop rises about 1.8 C
 # above its sinker so that the head of course j holds the legs of course j + 1
 # above the sinkers of course j + 1; in the thickness the yarn bends by one
 # yarn diameter between crossings (Peirce's 3-D loop: every interlacing
@@ -186,18 +186,18 @@ LEG_COEFFS = np.array(
     [
         # a_x,  a_y,   a_z       node
         [0.00, 0.00, 0.0],  # 1 sinker (z from the left neighbour; see below)
-        [0.095, 0.10, 1.25],  # 2 sinker in front of the course below
-        [0.21, 0.44, 0.0],  # 3
-        [0.265, 0.80, -1.25],  # 4 leg behind the head below
-        [0.245, 1.12, -1.0],  # 5 neck (z from the stitch above; see below)
+        [0.095, 0.09, 1.25],  # 2 sinker in front of the course below
+        [0.21, 0.40, 0.0],  # 3
+        [0.265, 0.72, -1.25],  # 4 leg behind the head below
+        [0.245, 1.00, -1.0],  # 5 neck (z from the stitch above; see below)
     ]
 )
 HEAD_COEFFS = np.array(
     [
-        [0.175, 1.42, -1.25],  # 2 head's neck behind the sinker of the course above
-        [0.19, 1.72, 0.0],  # 3
-        [0.32, 1.98, 1.25],  # 4 head in front of the legs above
-        [0.50, 2.06, 1.25],  # 5 apex, on the column's centre plane
+        [0.175, 1.27, -1.25],  # 2 head's neck behind the sinker of the course above
+        [0.19, 1.54, 0.0],  # 3
+        [0.32, 1.77, 1.25],  # 4 head in front of the legs above
+        [0.50, 1.84, 1.25],  # 5 apex, on the column's centre plane
     ]
 )
 #: z coefficient of the sinker (leg 1) when the left neighbour is the same.

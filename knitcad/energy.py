@@ -15,9 +15,9 @@ Terms (R = yarn radius, D = 2 R + contact gap):
   the XY projection between different yarns; a contact that separates costs,
   and an interpenetration anywhere costs ``penetration`` times more.
 * F_bending = ell * sum over splines of the integral of curvature^2 over arc
-  length (ell = course spacing, to make it dimensionless), plus a barrier on
-  curvature above 1 / (curvature_radius * R) that keeps the swept tube from
-  folding.
+  length (ell = course spacing, to make it dimensionless); beside it, with its
+  own weight, a barrier on curvature above 1 / (curvature_radius * R) that
+  keeps the swept tube from folding.
 * F_length = sum over length groups ((L - L0) / L0)^2.
 """
 
@@ -30,7 +30,7 @@ import numpy as np
 from .curveset import CurveSet
 from scipy.spatial import cKDTree
 
-from .proximity import MIN_YARN_SEPARATION, ClosePairs, find_close_pairs, refine_closest
+from .proximity import MIN_YARN_SEPARATION, ClosePairs, _derivatives, find_close_pairs, refine_closest, segment_coefficients
 from .spline import FloatArray, gauss_points, segment_weights
 
 
@@ -88,7 +88,7 @@ def _scatter(node_grad: FloatArray, cs: CurveSet, seg: np.ndarray, w: FloatArray
     np.add.at(node_grad, idx.reshape(-1), contrib.reshape(-1, 3))
 
 
-def bending_terms(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, ell: float, kappa_max: float, w_curv: float) -> tuple[float, float]:
+def bending_terms(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, curv_grad: FloatArray, ell: float, kappa_max: float, w_curv: float) -> tuple[float, float]:
     """Bending energy and curvature barrier of the active segments."""
     act = np.flatnonzero(cs.seg_active)
     win = nodes[cs.seg_window[act]]  # (s, 4, 3)
@@ -111,10 +111,13 @@ def bending_terms(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, ell: f
     excess = np.maximum(0.0, k2 / kappa_max**2 - 1.0)
     e_curv = w_curv * float(((excess**2) @ _GW).sum())
     dphi = (w_curv * 2.0 * excess / kappa_max**2 * _GW[None, :])[..., None]
-    g1 += dphi * (2.0 * s[..., None] ** -3 * d2xc - 6.0 * (n / s**4)[..., None] * d1)
-    g2 += dphi * (2.0 * s[..., None] ** -3 * cxd1)
+    c1 = dphi * (2.0 * s[..., None] ** -3 * d2xc - 6.0 * (n / s**4)[..., None] * d1)
+    c2 = dphi * (2.0 * s[..., None] ** -3 * cxd1)
+    idx = cs.seg_window[act].reshape(-1)
     gwin = np.einsum("qj,sqd->sjd", _W1, g1) + np.einsum("qj,sqd->sjd", _W2, g2)
-    np.add.at(node_grad, cs.seg_window[act].reshape(-1), gwin.reshape(-1, 3))
+    np.add.at(node_grad, idx, gwin.reshape(-1, 3))
+    cwin = np.einsum("qj,sqd->sjd", _W1, c1) + np.einsum("qj,sqd->sjd", _W2, c2)
+    np.add.at(curv_grad, idx, cwin.reshape(-1, 3))
     return e_bend, e_curv
 
 
@@ -145,38 +148,63 @@ def length_term(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray) -> float
     return e
 
 
-def track_crossings(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, ...], iterations: int = 12) -> tuple[FloatArray, FloatArray]:
+class ContactState:
+    """Last parameters found for each contact (crossing and closest points).
+
+    A warm start for the next evaluation: Newton's method converges to the
+    same point from there in one or two steps instead of a dozen. Results do
+    not depend on it beyond round-off, since both iterations run to convergence.
+    """
+
+    def __init__(self) -> None:
+        self.crossing: tuple[FloatArray, FloatArray] | None = None
+        self.closest: tuple[FloatArray, FloatArray] | None = None
+
+
+def track_crossings(
+    cs: CurveSet,
+    nodes: FloatArray,
+    contacts: tuple[Contact, ...],
+    start: tuple[FloatArray, FloatArray] | None = None,
+    iterations: int = 30,
+    tol: float = 1e-13,
+) -> tuple[FloatArray, FloatArray]:
     """Parameters (u_a, u_b) where each contact's two curves cross in the XY
-    projection: Newton's method on C_a,xy(u_a) = C_b,xy(u_b) from the seeds.
+    projection: Newton's method on C_a,xy(u_a) = C_b,xy(u_b), from the
+    contacts' seeds (or ``start``).
 
     A transversal crossing moves smoothly with the control points, so the
     contact it defines does too.
     """
     pa = np.array([c.piece_a for c in contacts])
     pb = np.array([c.piece_b for c in contacts])
-    ua = np.array([c.u_a for c in contacts], dtype=float)
-    ub = np.array([c.u_b for c in contacts], dtype=float)
+    if start is None:
+        ua = np.array([c.u_a for c in contacts], dtype=float)
+        ub = np.array([c.u_b for c in contacts], dtype=float)
+    else:
+        ua, ub = start[0].copy(), start[1].copy()
     hi_a = cs.piece_n_segments[pa].astype(float)
     hi_b = cs.piece_n_segments[pb].astype(float)
+    coef = segment_coefficients(cs, nodes)
     for _ in range(iterations):
-        ca, _, _ = cs.evaluate(nodes, pa, ua)
-        cb, _, _ = cs.evaluate(nodes, pb, ub)
-        da, _, _ = cs.evaluate(nodes, pa, ua, 1)
-        db, _, _ = cs.evaluate(nodes, pb, ub, 1)
+        ca, da, _ = _derivatives(cs, coef, pa, ua)
+        cb, db, _ = _derivatives(cs, coef, pb, ub)
         r = (ca - cb)[:, :2]
         # J = [da_xy, -db_xy]; solve J s = -r.
         j11, j21 = da[:, 0], da[:, 1]
         j12, j22 = -db[:, 0], -db[:, 1]
         det = j11 * j22 - j12 * j21
         det = np.where(np.abs(det) < 1e-12, 1e-12, det)
-        sa = -(j22 * r[:, 0] - j12 * r[:, 1]) / det
-        sb = -(-j21 * r[:, 0] + j11 * r[:, 1]) / det
-        ua = np.clip(ua + np.clip(sa, -0.5, 0.5), 0.0, hi_a)
-        ub = np.clip(ub + np.clip(sb, -0.5, 0.5), 0.0, hi_b)
+        sa = np.clip(-(j22 * r[:, 0] - j12 * r[:, 1]) / det, -0.5, 0.5)
+        sb = np.clip(-(-j21 * r[:, 0] + j11 * r[:, 1]) / det, -0.5, 0.5)
+        ua = np.clip(ua + sa, 0.0, hi_a)
+        ub = np.clip(ub + sb, 0.0, hi_b)
+        if np.abs(sa).max() + np.abs(sb).max() < tol:
+            break
     return ua, ub
 
 
-def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, ...]) -> ClosePairs:
+def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, ...], state: ContactState | None = None) -> ClosePairs:
     """Refined closest points of the designed contacts.
 
     Each contact follows its crossing in the XY projection
@@ -189,8 +217,12 @@ def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, 
         return ClosePairs(zi, z, zi, z, np.zeros((0, 3)), np.zeros((0, 3)), z)
     pa = np.array([c.piece_a for c in contacts])
     pb = np.array([c.piece_b for c in contacts])
-    ua0, ub0 = track_crossings(cs, nodes, contacts)
+    ua0, ub0 = track_crossings(cs, nodes, contacts, None if state is None else state.crossing)
+    # The 3-D minimum is sought from the crossing itself, every time, so the
+    # basin it falls in does not depend on the history of the evaluations.
     ua, ub = refine_closest(cs, nodes, pa, ua0, pb, ub0)
+    if state is not None:
+        state.crossing = (ua0, ub0)
     pa_pt, _, _ = cs.evaluate(nodes, pa, ua)
     pb_pt, _, _ = cs.evaluate(nodes, pb, ub)
     return ClosePairs(pa, ua, pb, ub, pa_pt, pb_pt, np.linalg.norm(pa_pt - pb_pt, axis=1))
@@ -256,33 +288,36 @@ def total_energy(
     ell: float,
     weights: EnergyWeights = DEFAULT_WEIGHTS,
     with_terms: bool = False,
+    state: ContactState | None = None,
 ):
     """F(x) and its gradient (n,); with ``with_terms`` also an :class:`EnergyTerms`."""
     nodes = cs.nodes(x)
-    G = np.zeros_like(nodes)
     R, D = radius, contact_distance
+    Gd = np.zeros_like(nodes)  # gradient of F_distance
     # Designed contacts: two-sided.
-    cp = contact_distances(cs, nodes, contacts)
+    cp = contact_distances(cs, nodes, contacts, state)
     dev = (cp.distance - D) / R
     e_contact = float(dev @ dev)
-    _pair_gradient(cs, nodes, G, cp, weights.alpha * 2.0 * dev / R)
+    _pair_gradient(cs, nodes, Gd, cp, 2.0 * dev / R)
     # Interpenetration anywhere (designed contacts included): the smooth
     # sample-pair term, plus the exact local minima for what falls between
     # samples (near the optimum those are rare and shallow, so the small jumps
     # a vanishing minimum causes do not trouble the line search).
-    e_pen = penetration_term(cs, nodes, G, D, R, weights.alpha * weights.penetration) / weights.alpha
+    e_pen = penetration_term(cs, nodes, Gd, D, R, weights.penetration)
     close = find_close_pairs(cs, nodes, D)
     pen = np.maximum(0.0, D - close.distance) / R
     e_pen += weights.penetration * float(pen @ pen)
-    _pair_gradient(cs, nodes, G, close, -weights.alpha * weights.penetration * 2.0 * pen / R)
+    _pair_gradient(cs, nodes, Gd, close, -weights.penetration * 2.0 * pen / R)
+    G = weights.alpha * Gd
     Gb = np.zeros_like(nodes)
-    e_bend, e_curv = bending_terms(cs, nodes, Gb, ell, 1.0 / (weights.curvature_radius * R), weights.curvature)
-    G += weights.beta * Gb
+    Gc = np.zeros_like(nodes)
+    e_bend, e_curv = bending_terms(cs, nodes, Gb, Gc, ell, 1.0 / (weights.curvature_radius * R), weights.curvature)
+    G += weights.beta * Gb + Gc
     Gl = np.zeros_like(nodes)
     e_len = length_term(cs, nodes, Gl)
     G += weights.gamma * Gl
     e_dist = e_contact + e_pen
-    f = weights.alpha * e_dist + weights.beta * (e_bend + e_curv) + weights.gamma * e_len
+    f = weights.alpha * e_dist + weights.beta * e_bend + e_curv + weights.gamma * e_len
     grad = cs.pull_back(G)
     if with_terms:
         terms = EnergyTerms(

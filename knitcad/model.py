@@ -304,7 +304,7 @@ def build(
     relaxation = None
     if relax:
         tick("relax", 0, 1)
-        relaxation = relax_fabric(assembled, weights)
+        relaxation = relax_fabric(assembled, weights, tolerances)
         timings["relax"] = relaxation.seconds
         tick("relax", 1, 1)
     t0 = time.perf_counter()

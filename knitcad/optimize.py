@@ -22,6 +22,7 @@ from .curveset import CurveSet, LengthGroup, Piece
 from .energy import (
     DEFAULT_WEIGHTS,
     Contact,
+    ContactState,
     EnergyTerms,
     EnergyWeights,
     contact_distances,
@@ -163,9 +164,40 @@ class CellResult:
 LBFGS_OPTIONS = {"maxiter": 1500, "maxcor": 30, "ftol": 1e-7, "gtol": 1e-6}
 
 
-def minimize_energy(fun, x0: FloatArray, **options: float):
-    """L-BFGS-B on ``fun(x) -> (f, grad)``; ``options`` override :data:`LBFGS_OPTIONS`."""
-    return minimize(fun, x0, jac=True, method="L-BFGS-B", options={**LBFGS_OPTIONS, **options})
+#: Restarts allowed after a failed line search ("ABNORMAL"): the interpenetration
+#: term's exact minima can make F jump slightly where a minimum vanishes; a
+#: fresh start from the point reached (new curvature memory) gets past it.
+MAX_RESTARTS = 4
+
+
+@dataclass(frozen=True)
+class MinimizeResult:
+    x: FloatArray
+    fun: float
+    nit: int
+    nfev: int
+    success: bool
+    message: str
+    restarts: int
+
+
+def minimize_energy(fun, x0: FloatArray, **options: float) -> MinimizeResult:
+    """L-BFGS-B on ``fun(x) -> (f, grad)``; ``options`` override :data:`LBFGS_OPTIONS`.
+
+    Restarts from the point reached when a line search fails, up to
+    :data:`MAX_RESTARTS` times; ``success`` is scipy's convergence report of
+    the last run.
+    """
+    opts = {**LBFGS_OPTIONS, **options}
+    x, nit, nfev = np.asarray(x0, dtype=float), 0, 0
+    for restart in range(MAX_RESTARTS + 1):
+        res = minimize(fun, x, jac=True, method="L-BFGS-B", options=opts)
+        nit += int(res.nit)
+        nfev += int(res.nfev)
+        x = res.x
+        if res.success or "ABNORMAL" not in str(res.message):
+            break
+    return MinimizeResult(x=x, fun=float(res.fun), nit=nit, nfev=nfev, success=bool(res.success), message=str(res.message), restarts=restart)
 
 
 def optimize_cell(
@@ -183,8 +215,10 @@ def optimize_cell(
     contacts = designed_contacts(cs, cs.nodes(cmap.x0))
     R, D, ell = params.yarn_radius, params.contact_distance, params.course_spacing
 
+    state = ContactState()
+
     def fun(x: FloatArray):
-        return total_energy(x, cs, contacts, R, D, ell, weights)
+        return total_energy(x, cs, contacts, R, D, ell, weights, state=state)
 
     _, _, e0 = total_energy(cmap.x0, cs, contacts, R, D, ell, weights, with_terms=True)
     res = minimize_energy(fun, cmap.x0)

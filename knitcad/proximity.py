@@ -81,7 +81,7 @@ def refine_closest(
     piece_b: np.ndarray,
     u_b: FloatArray,
     iterations: int = 40,
-    tol: float = 1e-13,
+    tol: float = 1e-11,
     bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Local minima of |C_a(u_a) - C_b(u_b)|, clamped to each piece's range.

@@ -22,9 +22,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from .curveset import CurveSet, LengthGroup, Piece
-from .energy import DEFAULT_WEIGHTS, Contact, EnergyTerms, EnergyWeights, group_lengths, total_energy
+from .energy import DEFAULT_WEIGHTS, Contact, ContactState, EnergyTerms, EnergyWeights, group_lengths, total_energy
 from .fabric import APEX, NECK_LEFT, NECK_RIGHT, NODES_PER_STITCH, SINKER, Fabric
 from .optimize import minimize_energy
+from .params import DEFAULT_TOLERANCES, Tolerances
 from .proximity import xy_crossings
 from .spline import FloatArray
 
@@ -129,12 +130,13 @@ class RelaxResult:
     n_contacts: int
 
 
-#: The fabric's F is dominated by bending summed over every stitch, so a
-#: relative stop of 1e-6 still resolves contacts far below 1e-3 R.
-RELAX_OPTIONS = {"ftol": 1e-6, "maxiter": 3000}
+#: The fabric's F is dominated by bending summed over every stitch; a loose
+#: relative stop ends the slow polishing of bending, which changes the shape
+#: by hundredths of a millimetre, once contacts and overlaps have settled.
+RELAX_OPTIONS = {"ftol": 1e-5, "maxiter": 3000}
 
 
-def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS) -> RelaxResult:
+def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, tolerances: Tolerances = DEFAULT_TOLERANCES) -> RelaxResult:
     """Minimize the cost function over the assembled fabric's control points."""
     t0 = time.perf_counter()
     prob = fabric_problem(fabric)
@@ -142,11 +144,21 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS) -> Re
     R, D, ell = p.yarn_radius, p.contact_distance, p.course_spacing
     cs = prob.curveset
 
+    state = ContactState()
+
     def fun(x: FloatArray):
-        return total_energy(x, cs, prob.contacts, R, D, ell, weights)
+        return total_energy(x, cs, prob.contacts, R, D, ell, weights, state=state)
 
     _, _, e0 = total_energy(prob.x0, cs, prob.contacts, R, D, ell, weights, with_terms=True)
     res = minimize_energy(fun, prob.x0, **RELAX_OPTIONS)
+    # The loose stop above settles contacts and overlaps, the terms that
+    # dominate F; if they are not yet well inside their tolerances, go on with
+    # the cells' tighter stop from where it ended.
+    _, _, mid = total_energy(res.x, cs, prob.contacts, R, D, ell, weights, with_terms=True)
+    if mid.contact > len(prob.contacts) * (0.25 * tolerances.contact) ** 2 or mid.penetration > 0.0:
+        more = minimize_energy(fun, res.x)
+        res = type(res)(x=more.x, fun=more.fun, nit=res.nit + more.nit, nfev=res.nfev + more.nfev,
+                        success=more.success, message=more.message, restarts=res.restarts + more.restarts)
     _, _, e1 = total_energy(res.x, cs, prob.contacts, R, D, ell, weights, with_terms=True)
     nodes = cs.nodes(res.x)
     polys, s = [], 0

@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from knitcad.cells import (
+    HEAD_COEFFS,
     ALL_CONTEXTS,
     N_FREE,
     CellContext,
@@ -31,7 +32,7 @@ from knitcad.cells import (
 )
 from knitcad.fabric import assemble, initial_cells
 from knitcad.params import FabricParams
-from knitcad.pattern import Pattern, Stitch, parse_pattern, resolve_pattern
+from knitcad.pattern import Pattern, Stitch, resolve_pattern
 
 EXACT = 1e-12
 K, P = Stitch.KNIT, Stitch.PURL
@@ -269,7 +270,7 @@ def test_cell_map_locks_hold_for_random_x(ctx):
         # Apex (head 5): on the centre plane x = W / 2, y fixed (C kept).
         assert abs(nd.head[5, 0] - W / 2) <= EXACT
         assert nd.head[5, 1] == ref.head[5, 1]
-        assert abs(nd.head[5, 1] - 2.06 * C) <= EXACT
+        assert abs(nd.head[5, 1] - HEAD_COEFFS[-1, 1] * C) <= EXACT
         # Neck (leg 5) fixed entirely; on the mid-plane iff the stitch above differs.
         np.testing.assert_array_equal(nd.leg[5], ref.leg[5])
         assert nd.leg[5, 2] == (0.0 if ctx.above is DIFF else -R)
