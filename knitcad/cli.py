@@ -62,7 +62,7 @@ class ProgressPrinter:
     """``progress(stage, k, n)`` callback writing to ``stream`` (stderr).
 
     On a TTY: one in-place bar per stage. Otherwise plain lines: the start and
-    end of every stage, and each step of short stages (up to 16 steps, e.g.
+    end of every stage, and each step of short stages (up to 8 steps, e.g.
     ``solids 2/4``); long stages print about every 10 %.
     """
 
@@ -132,7 +132,7 @@ class ProgressPrinter:
         if k == 0:
             print(f"{label} 0/{n}", file=self.stream, flush=True)
             return
-        if n <= 16 or k == n:
+        if n <= 8 or k == n:
             print(f"{label} {k}/{n}" + (f" ({self._elapsed()})" if k == n else ""), file=self.stream, flush=True)
             return
         tenth = (10 * k) // n

@@ -121,31 +121,47 @@ def bending_terms(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, curv_g
     return e_bend, e_curv
 
 
-def group_lengths(cs: CurveSet, nodes: FloatArray) -> FloatArray:
-    """Current length of every length group: (g,) float."""
-    out = np.empty(len(cs.length_groups))
-    for k, g in enumerate(cs.length_groups):
-        seg = cs.piece_seg0[g.piece] + g.first_segment + np.arange(g.n_segments)
-        d1 = np.einsum("qj,sjd->sqd", _W1, nodes[cs.seg_window[seg]])
-        out[k] = float((np.linalg.norm(d1, axis=2) @ _GW).sum())
+def _group_segments(cs: CurveSet) -> np.ndarray:
+    """Global segment indices of every length group: (g, k) int (k = longest group, -1 padded)."""
+    k = max((g.n_segments for g in cs.length_groups), default=0)
+    out = -np.ones((len(cs.length_groups), k), dtype=np.int64)
+    for i, g in enumerate(cs.length_groups):
+        out[i, : g.n_segments] = cs.piece_seg0[g.piece] + g.first_segment + np.arange(g.n_segments)
     return out
 
 
+def _segment_speed(cs: CurveSet, nodes: FloatArray, seg: np.ndarray) -> tuple[FloatArray, FloatArray]:
+    d1 = np.einsum("qj,sjd->sqd", _W1, nodes[cs.seg_window[seg]])
+    return d1, np.linalg.norm(d1, axis=2)
+
+
+def group_lengths(cs: CurveSet, nodes: FloatArray) -> FloatArray:
+    """Current length of every length group: (g,) float."""
+    if not cs.length_groups:
+        return np.zeros(0)
+    groups = _group_segments(cs)
+    _, speed = _segment_speed(cs, nodes, np.maximum(groups.reshape(-1), 0))
+    seg_len = (speed @ _GW).reshape(groups.shape)
+    return np.where(groups >= 0, seg_len, 0.0).sum(axis=1)
+
+
 def length_term(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray) -> float:
-    e = 0.0
-    for g in cs.length_groups:
-        seg = cs.piece_seg0[g.piece] + g.first_segment + np.arange(g.n_segments)
-        win = nodes[cs.seg_window[seg]]
-        d1 = np.einsum("qj,sjd->sqd", _W1, win)
-        speed = np.linalg.norm(d1, axis=2)
-        L = float((speed @ _GW).sum())
-        rel = (L - g.target) / g.target
-        e += rel * rel
-        coef = 2.0 * rel / g.target
-        gd1 = coef * _GW[None, :, None] * d1 / speed[..., None]
-        gwin = np.einsum("qj,sqd->sjd", _W1, gd1)
-        np.add.at(node_grad, cs.seg_window[seg].reshape(-1), gwin.reshape(-1, 3))
-    return e
+    """sum over groups ((L - L0) / L0)^2 and its gradient."""
+    if not cs.length_groups:
+        return 0.0
+    groups = _group_segments(cs)
+    flat = np.maximum(groups.reshape(-1), 0)
+    valid = (groups.reshape(-1) >= 0).astype(float)
+    d1, speed = _segment_speed(cs, nodes, flat)
+    seg_len = (speed @ _GW) * valid
+    L = seg_len.reshape(groups.shape).sum(axis=1)
+    target = np.array([g.target for g in cs.length_groups])
+    rel = (L - target) / target
+    coef = np.repeat(2.0 * rel / target, groups.shape[1]) * valid  # per segment
+    gd1 = coef[:, None, None] * _GW[None, :, None] * d1 / speed[..., None]
+    gwin = np.einsum("qj,sqd->sjd", _W1, gd1)
+    np.add.at(node_grad, cs.seg_window[flat].reshape(-1), gwin.reshape(-1, 3))
+    return float(rel @ rel)
 
 
 class ContactState:
@@ -204,25 +220,47 @@ def track_crossings(
     return ua, ub
 
 
+#: Half-width, in segment parameters, of the window around a contact's XY
+#: crossing in which its closest points are sought.
+CONTACT_WINDOW = 0.75
+_GRID = np.linspace(0.0, 1.0, 9)
+
+
 def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, ...], state: ContactState | None = None) -> ClosePairs:
     """Refined closest points of the designed contacts.
 
     Each contact follows its crossing in the XY projection
-    (:func:`track_crossings`); its distance is the local minimum of the 3-D
-    distance that Newton's method reaches from that crossing.
+    (:func:`track_crossings`); its distance is the minimum 3-D distance
+    between the two curves over a window of parameters centred on that
+    crossing. The window moves smoothly with the crossing, so the minimum over
+    it is continuous even where it holds two local minima that trade places (a
+    single Newton seed could hop between them from one evaluation to the
+    next). A 9 x 9 grid picks the basin; Newton's method, clamped to the
+    window, finishes.
     """
     if not contacts:
         z = np.zeros(0)
         zi = np.zeros(0, dtype=np.int64)
         return ClosePairs(zi, z, zi, z, np.zeros((0, 3)), np.zeros((0, 3)), z)
+    m = len(contacts)
     pa = np.array([c.piece_a for c in contacts])
     pb = np.array([c.piece_b for c in contacts])
     ua0, ub0 = track_crossings(cs, nodes, contacts, None if state is None else state.crossing)
-    # The 3-D minimum is sought from the crossing itself, every time, so the
-    # basin it falls in does not depend on the history of the evaluations.
-    ua, ub = refine_closest(cs, nodes, pa, ua0, pb, ub0)
     if state is not None:
         state.crossing = (ua0, ub0)
+    lo_a = np.maximum(ua0 - CONTACT_WINDOW, 0.0)
+    hi_a = np.minimum(ua0 + CONTACT_WINDOW, cs.piece_n_segments[pa])
+    lo_b = np.maximum(ub0 - CONTACT_WINDOW, 0.0)
+    hi_b = np.minimum(ub0 + CONTACT_WINDOW, cs.piece_n_segments[pb])
+    q = _GRID.size
+    ga = lo_a[:, None] + _GRID[None, :] * (hi_a - lo_a)[:, None]  # (m, q)
+    gb = lo_b[:, None] + _GRID[None, :] * (hi_b - lo_b)[:, None]
+    A, _, _ = cs.evaluate(nodes, np.repeat(pa, q), ga.reshape(-1))
+    B, _, _ = cs.evaluate(nodes, np.repeat(pb, q), gb.reshape(-1))
+    d2 = ((A.reshape(m, q, 1, 3) - B.reshape(m, 1, q, 3)) ** 2).sum(axis=3).reshape(m, -1)
+    k = np.argmin(d2, axis=1)
+    rows = np.arange(m)
+    ua, ub = refine_closest(cs, nodes, pa, ga[rows, k // q], pb, gb[rows, k % q], bounds=(lo_a, hi_a, lo_b, hi_b))
     pa_pt, _, _ = cs.evaluate(nodes, pa, ua)
     pb_pt, _, _ = cs.evaluate(nodes, pb, ub)
     return ClosePairs(pa, ua, pb, ub, pa_pt, pb_pt, np.linalg.norm(pa_pt - pb_pt, axis=1))

@@ -125,8 +125,22 @@ def refine_closest(
         sb = -(a11 * gb - h12 * ga) / dd
         sa = np.clip(sa, -0.5, 0.5)
         sb = np.clip(sb, -0.5, 0.5)
-        na = np.clip(ua[idx] + sa, lo_a[idx], hi_a[idx])
-        nb = np.clip(ub[idx] + sb, lo_b[idx], hi_b[idx])
+        # Backtracking: the curves are only C1 at segment joints, where Newton's
+        # quadratic model can overshoot; halve the step until the distance drops.
+        f0 = np.einsum("md,md->m", r, r)
+        step = np.ones(idx.size)
+        for _ in range(12):
+            na = np.clip(ua[idx] + step * sa, lo_a[idx], hi_a[idx])
+            nb = np.clip(ub[idx] + step * sb, lo_b[idx], hi_b[idx])
+            pa_new, _, _ = _derivatives(cs, coef, pa, na)
+            pb_new, _, _ = _derivatives(cs, coef, pb, nb)
+            dn = pa_new - pb_new
+            worse = np.einsum("md,md->m", dn, dn) > f0 * (1.0 + 1e-15) + 1e-300
+            if not worse.any():
+                break
+            step = np.where(worse, 0.5 * step, step)
+        na = np.where(worse, ua[idx], na)
+        nb = np.where(worse, ub[idx], nb)
         moved = np.abs(na - ua[idx]) + np.abs(nb - ub[idx])
         ua[idx], ub[idx] = na, nb
         active[idx[moved < tol]] = False

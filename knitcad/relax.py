@@ -22,11 +22,20 @@ import numpy as np
 import scipy.sparse as sp
 
 from .curveset import CurveSet, LengthGroup, Piece
-from .energy import DEFAULT_WEIGHTS, Contact, ContactState, EnergyTerms, EnergyWeights, group_lengths, total_energy
+from .energy import (
+    DEFAULT_WEIGHTS,
+    Contact,
+    ContactState,
+    EnergyTerms,
+    EnergyWeights,
+    contact_distances,
+    group_lengths,
+    total_energy,
+)
 from .fabric import APEX, NECK_LEFT, NECK_RIGHT, NODES_PER_STITCH, SINKER, Fabric
 from .optimize import minimize_energy
 from .params import DEFAULT_TOLERANCES, Tolerances
-from .proximity import xy_crossings
+from .proximity import find_close_pairs, xy_crossings
 from .spline import FloatArray
 
 
@@ -154,8 +163,12 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, toler
     # The loose stop above settles contacts and overlaps, the terms that
     # dominate F; if they are not yet well inside their tolerances, go on with
     # the cells' tighter stop from where it ended.
-    _, _, mid = total_energy(res.x, cs, prob.contacts, R, D, ell, weights, with_terms=True)
-    if mid.contact > len(prob.contacts) * (0.25 * tolerances.contact) ** 2 or mid.penetration > 0.0:
+    nodes = cs.nodes(res.x)
+    dev = np.abs(contact_distances(cs, nodes, prob.contacts).distance - D).max() if prob.contacts else 0.0
+    close = find_close_pairs(cs, nodes, D)
+    depth = float((D - close.distance).max()) if close.size else 0.0
+    # Depth below 2R + gap that still leaves a surface gap of half the target.
+    if dev > 0.25 * tolerances.contact * R or depth > 0.5 * p.contact_gap + 0.25 * tolerances.interpenetration * R:
         more = minimize_energy(fun, res.x)
         res = type(res)(x=more.x, fun=more.fun, nit=res.nit + more.nit, nfev=res.nfev + more.nfev,
                         success=more.success, message=more.message, restarts=res.restarts + more.restarts)
