@@ -258,12 +258,25 @@ def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, 
     A, _, _ = cs.evaluate(nodes, np.repeat(pa, q), ga.reshape(-1))
     B, _, _ = cs.evaluate(nodes, np.repeat(pb, q), gb.reshape(-1))
     d2 = ((A.reshape(m, q, 1, 3) - B.reshape(m, 1, q, 3)) ** 2).sum(axis=3).reshape(m, -1)
-    k = np.argmin(d2, axis=1)
-    rows = np.arange(m)
-    ua, ub = refine_closest(cs, nodes, pa, ga[rows, k // q], pb, gb[rows, k % q], bounds=(lo_a, hi_a, lo_b, hi_b))
-    pa_pt, _, _ = cs.evaluate(nodes, pa, ua)
-    pb_pt, _, _ = cs.evaluate(nodes, pb, ub)
-    return ClosePairs(pa, ua, pb, ub, pa_pt, pb_pt, np.linalg.norm(pa_pt - pb_pt, axis=1))
+    # Seeds: the crossing itself and the three best grid points (a window can
+    # hold a shallow valley running to its edge besides the contact's basin);
+    # the smallest refined distance is the window's minimum.
+    n_best = 3
+    best = np.argsort(d2, axis=1)[:, :n_best]  # (m, n_best)
+    rows = np.repeat(np.arange(m), n_best)
+    seeds_a = np.concatenate([ua0[:, None], ga[rows, best.reshape(-1) // q].reshape(m, n_best)], axis=1)
+    seeds_b = np.concatenate([ub0[:, None], gb[rows, best.reshape(-1) % q].reshape(m, n_best)], axis=1)
+    s = n_best + 1
+    rep = lambda v: np.repeat(v, s)  # noqa: E731
+    ua, ub = refine_closest(
+        cs, nodes, rep(pa), seeds_a.reshape(-1), rep(pb), seeds_b.reshape(-1),
+        bounds=(rep(lo_a), rep(hi_a), rep(lo_b), rep(hi_b)),
+    )
+    pa_pt, _, _ = cs.evaluate(nodes, rep(pa), ua)
+    pb_pt, _, _ = cs.evaluate(nodes, rep(pb), ub)
+    dist = np.linalg.norm(pa_pt - pb_pt, axis=1).reshape(m, s)
+    pick = np.arange(m) * s + np.argmin(dist, axis=1)
+    return ClosePairs(pa, ua[pick], pb, ub[pick], pa_pt[pick], pb_pt[pick], dist.min(axis=1))
 
 
 def _pair_gradient(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, pairs: ClosePairs, dE_dd: FloatArray) -> None:

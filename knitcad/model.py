@@ -180,19 +180,41 @@ class KnitFabric:
             asm.add(cq.Solid(s.shape), name=s.name, color=cq.Color(*rgb))
         return asm
 
-    def mesh(self, out_dir: str | Path, *, element_size: float | None = None, order: int = 1, step_path: str | Path | None = None):
-        """Tetrahedral mesh and ABAQUS deck (``fabric.inp``) in ``out_dir``."""
-        from .fea.abaqus import write_inp
+    def mesh(
+        self,
+        out_dir: str | Path,
+        *,
+        element_size: float | None = None,
+        order: int = 1,
+        step_path: str | Path | None = None,
+        displacement: float | None = None,
+    ):
+        """Tetrahedral mesh (gmsh) and ABAQUS deck ``fabric.inp`` in ``out_dir``.
+
+        Default element size R / 2, linear tets (C3D4). The deck's static step
+        fixes the bottom course's end caps and pulls the top course's by
+        ``displacement`` (default R / 4) in +Y. Contact: penalty stiffness
+        10 E / h and, as the initial adjustment, the designed gap plus the two
+        facets' chordal sag (h^2 / 8R each), so touching yarns start in
+        contact although the tets' flat faces lie inside the true tubes.
+        """
+        from .fea.abaqus import ContactSettings, StaticStep, write_inp
         from .fea.mesh import mesh_step
 
         out = Path(out_dir)
+        R = self.params.yarn_radius
         step = Path(step_path) if step_path else self.export_step(out / "fabric.step")
-        h = element_size if element_size is not None else self.params.yarn_radius / 2
+        h = element_size if element_size is not None else R / 2
         t0 = time.perf_counter()
         names = [c.name for c in self.centrelines]
-        vm = mesh_step(step, element_size=h, order=order, course_names=names, yarn_radius=self.params.yarn_radius)
+        vm = mesh_step(step, element_size=h, order=order, course_names=names, yarn_radius=R)
         pairs = sorted({(c.course_a, c.course_b) for c in self.geometry.contacts})
-        summary = write_inp(vm, out / "fabric.inp", contact_pairs=pairs or "auto", gap=self.params.contact_gap)
+        adjust = self.params.contact_gap + 2.0 * h * h / (8.0 * R)
+        summary = write_inp(
+            vm, out / "fabric.inp", contact_pairs=pairs or "auto", gap=self.params.contact_gap,
+            contact=ContactSettings(adjust=adjust),
+            step=StaticStep(displacement=displacement if displacement is not None else R / 4),
+        )
         self.timings["mesh"] = time.perf_counter() - t0
         return vm, summary
 
