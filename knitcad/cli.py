@@ -370,7 +370,11 @@ def make_parser() -> argparse.ArgumentParser:
                    help="maximum element size (default R / 2)")
     m.add_argument("--order", type=int, choices=(1, 2), default=1,
                    help="element order: 1 = C3D4, 2 = C3D10 (default 1)")
-    m.add_argument("--run-ccx", action="store_true", help="run CalculiX (ccx) on the deck")
+    m.add_argument("--run-ccx", action="store_true",
+                   help="run CalculiX (ccx) on the deck; if it fails, the mesh, deck and CalculiX "
+                        "output are kept in DIR and the exit code is 1")
+    m.add_argument("--ccx-timeout", type=float, default=600.0, metavar="S",
+                   help="seconds CalculiX may run (default 600)")
     m.set_defaults(func=cmd_mesh)
     return parser
 
@@ -737,6 +741,8 @@ def cmd_mesh(args, out: TextIO, err: TextIO) -> int:
     pattern = _pattern(args)
     if args.element_size is not None and not (math.isfinite(args.element_size) and args.element_size > 0):
         raise UsageError(f"--element-size must be a positive number, got {args.element_size:g}")
+    if not (math.isfinite(args.ccx_timeout) and args.ccx_timeout > 0):
+        raise UsageError(f"--ccx-timeout must be a positive number, got {args.ccx_timeout:g}")
     if args.run_ccx and shutil.which("ccx") is None:
         raise UsageError("--run-ccx: the CalculiX executable 'ccx' is not on PATH")
     progress = ProgressPrinter(err, quiet=quiet)
@@ -754,16 +760,22 @@ def cmd_mesh(args, out: TextIO, err: TextIO) -> int:
         names = ["fabric.step", "fabric.inp"]
         mesh_info = _mesh_summary(vm, deck)
         ccx_info = None
+        ccx_error = None
         if args.run_ccx:
-            from .fea.calculix import run_calculix
+            from .fea.calculix import CalculixError, run_calculix
 
             progress("calculix", 0, 1)
-            res = run_calculix(stage.path("fabric.inp"), stage.tmp)
-            progress("calculix", 1, 1)
-            fabric.timings["calculix"] = res.wall_time
-            ccx_info = {"wall_time": res.wall_time, "final_time": res.final_time,
-                        "increments": len(res.increments),
-                        "reaction_forces": {k: [float(x) for x in v] for k, v in res.reaction_forces.items()}}
+            try:
+                res = run_calculix(stage.path("fabric.inp"), stage.tmp, timeout=args.ccx_timeout)
+            except CalculixError as exc:
+                ccx_error = exc
+                ccx_info = {"passed": False, "error": str(exc)}
+            else:
+                progress("calculix", 1, 1)
+                fabric.timings["calculix"] = res.wall_time
+                ccx_info = {"passed": True, "wall_time": res.wall_time, "final_time": res.final_time,
+                            "increments": len(res.increments),
+                            "reaction_forces": {k: [float(x) for x in v] for k, v in res.reaction_forces.items()}}
             names += [p.name for p in sorted(stage.tmp.iterdir())
                       if p.is_file() and p.name.startswith("fabric.") and p.suffix in (".dat", ".frd", ".sta", ".cvg")]
         fabric.timings["total"] = time.perf_counter() - t_start
@@ -776,6 +788,12 @@ def cmd_mesh(args, out: TextIO, err: TextIO) -> int:
         write_json_atomic(stage.path("report.json"), report)
         names.append("report.json")
         written = stage.commit(names)
+    if ccx_error is not None:
+        # The mesh and deck are complete and kept (with CalculiX's own files) so
+        # the run can be inspected or repeated; the failure is still exit 1.
+        first = str(ccx_error).strip().splitlines()[0] if str(ccx_error).strip() else "CalculiX failed"
+        raise type(ccx_error)(f"{first.rstrip(':')}; mesh, deck and CalculiX output kept in {args.out} "
+                              f"(details in report.json 'calculix')")
     if not quiet:
         print(f"knitcad mesh: pattern {pattern.to_string()}, {vm.element_type}, element size {vm.element_size:g}",
               file=out)
@@ -834,6 +852,8 @@ def main(argv: list[str] | None = None) -> int:
 def _error(err: TextIO, message: str) -> None:
     """One line on stderr (newlines in the message are folded)."""
     line = " ".join(str(message).split())
+    if len(line) > 600:
+        line = line[:597] + "..."
     try:
         err.flush()
     except (AttributeError, ValueError):

@@ -190,14 +190,24 @@ def minimize_energy(fun, x0: FloatArray, **options: float) -> MinimizeResult:
     """
     opts = {**LBFGS_OPTIONS, **options}
     x, nit, nfev = np.asarray(x0, dtype=float), 0, 0
+    f_prev = None
+    success, message = False, ""
     for restart in range(MAX_RESTARTS + 1):
         res = minimize(fun, x, jac=True, method="L-BFGS-B", options=opts)
         nit += int(res.nit)
         nfev += int(res.nfev)
         x = res.x
-        if res.success or "ABNORMAL" not in str(res.message):
+        success, message = bool(res.success), str(res.message)
+        if success or "ABNORMAL" not in message:
             break
-    return MinimizeResult(x=x, fun=float(res.fun), nit=nit, nfev=nfev, success=bool(res.success), message=str(res.message), restarts=restart)
+        # A line search that fails again from a fresh start without lowering F
+        # (relative change below ftol) is at the precision limit of F: no
+        # descent is left to find, which is convergence.
+        if f_prev is not None and f_prev - res.fun <= opts["ftol"] * max(abs(f_prev), 1.0):
+            success, message = True, "CONVERGENCE: no further decrease of F (line search at precision limit)"
+            break
+        f_prev = float(res.fun)
+    return MinimizeResult(x=x, fun=float(res.fun), nit=nit, nfev=nfev, success=success, message=message, restarts=restart)
 
 
 def optimize_cell(

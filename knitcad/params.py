@@ -6,6 +6,7 @@ Pure Python; no CAD kernel.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields
 
 from .errors import ParameterError
@@ -42,7 +43,8 @@ class FabricParams:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            # numbers.Real admits numpy scalars; bool is an int but never a length.
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ParameterError(f"{f.name} must be a number, got {value!r}")
             if not math.isfinite(value):
                 raise ParameterError(f"{f.name} must be finite, got {value!r}")
@@ -93,6 +95,9 @@ class FabricParams:
     def scaled(self, **changes: float) -> "FabricParams":
         """A copy with some fields replaced (validated again)."""
         values = {f.name: getattr(self, f.name) for f in fields(self)}
+        unknown = sorted(set(changes) - set(values))
+        if unknown:
+            raise ParameterError(f"unknown fabric parameter {unknown[0]!r}; known: {', '.join(values)}")
         values.update(changes)
         return FabricParams(**values)
 

@@ -408,3 +408,37 @@ def test_staged_output_commit(tmp_path):
     with pytest.raises(UsageError):
         with StagedOutput(out / "keep.txt"):
             pass
+
+
+# --------------------------------------------------------------------------
+# mesh (a second build; the CalculiX run is cut short on purpose)
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_mesh_writes_deck_and_quality(built, tmp_path, capsys):
+    import shutil
+
+    out = tmp_path / "m"
+    have_ccx = shutil.which("ccx") is not None
+    # The full 4-course contact problem takes CalculiX many minutes; a 3 s
+    # timeout exercises the failure path instead: exit 1, one error line, and
+    # the complete mesh and deck kept for a rerun.
+    extra = ["--run-ccx", "--ccx-timeout", "3"] if have_ccx else []
+    code = main(["mesh", "--out", str(out), "--quiet", *extra])
+    o, e = capsys.readouterr()
+    names = {p.name for p in out.iterdir()}
+    assert {"fabric.step", "fabric.inp", "report.json"} <= names
+    assert not [n for n in names if n.startswith(".")]
+    rep = json.loads((out / "report.json").read_text())
+    mesh = rep["mesh"]
+    assert mesh["element_type"] == "C3D4" and mesh["n_elements"] > 0
+    assert 0 < mesh["min_scaled_jacobian"] <= 1.0
+    assert len(mesh["courses"]) == 4
+    assert "*ELEMENT, TYPE=C3D4" in (out / "fabric.inp").read_text()
+    if have_ccx:
+        assert code == 1
+        assert "CalculiX timed out" in _one_error_line(e)
+        assert rep["calculix"]["passed"] is False
+    else:
+        assert code == 0 and e == ""

@@ -1,0 +1,97 @@
+#!/usr/bin/env python3
+"""End-to-end benchmark: time and peak memory per stage, by fabric size.
+
+    python scripts/bench.py [--sizes 4 8 16 32] [--kinds jersey random] [--plot bench.png]
+
+For square jersey and random knit/purl patterns of N stitches a side: cells
+(from the cache after the first), assembly + relaxation, centreline checks,
+sweep, interference, STEP and IGES export. Peak memory is the resident set of
+this process and its children (ru_maxrss), sampled after each stage. Prints a
+table, saves it as JSON next to the plot, and a log-log plot of time against
+stitch count.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import resource
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import knitcad
+
+
+def peak_mb() -> float:
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return max(own, kids) / 1024.0
+
+
+def pattern_for(kind: str, n: int, seed: int = 1) -> str:
+    if kind == "jersey":
+        return f"jersey:{n}x{n}"
+    rng = random.Random(seed + n)
+    return ";".join("".join(rng.choice("kp") for _ in range(n)) for _ in range(n))
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[4, 8, 16, 32])
+    ap.add_argument("--kinds", nargs="*", default=["jersey", "random"])
+    ap.add_argument("--plot", default="bench.png")
+    ap.add_argument("--no-check", action="store_true", help="skip the boolean interference stage")
+    a = ap.parse_args(argv)
+    rows = []
+    for kind in a.kinds:
+        for n in a.sizes:
+            row = {"kind": kind, "n": n, "stitches": n * n}
+            t0 = time.perf_counter()
+            f = knitcad.build(pattern_for(kind, n))
+            row.update({f"t_{k}": v for k, v in f.timings.items()})
+            row["mem_build_mb"] = peak_mb()
+            with tempfile.TemporaryDirectory() as tmp:
+                _ = f.solids
+                row["mem_solids_mb"] = peak_mb()
+                if not a.no_check:
+                    f.check()
+                    row["mem_check_mb"] = peak_mb()
+                f.export_step(Path(tmp) / "f.step")
+                f.export_iges(Path(tmp) / "f.iges")
+            row.update({f"t_{k}": v for k, v in f.timings.items()})
+            row["t_total"] = time.perf_counter() - t0
+            row["mem_peak_mb"] = peak_mb()
+            rows.append(row)
+            print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
+    stages = ["t_cells", "t_relax", "t_geometry_checks", "t_solids", "t_interference", "t_export_step", "t_export_iges", "t_total"]
+    print()
+    print(f"{'kind':7s} {'N':>3s} " + " ".join(f"{s[2:]:>12s}" for s in stages) + f" {'peak MB':>8s}")
+    for r in rows:
+        print(f"{r['kind']:7s} {r['n']:3d} " + " ".join(f"{r.get(s, float('nan')):12.2f}" for s in stages) + f" {r['mem_peak_mb']:8.0f}")
+    plot = Path(a.plot)
+    plot.with_suffix(".json").write_text(json.dumps(rows, indent=1))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for kind in a.kinds:
+        rs = [r for r in rows if r["kind"] == kind]
+        for s in ("t_relax", "t_solids", "t_interference", "t_total"):
+            if all(s in r for r in rs):
+                ax.loglog([r["stitches"] for r in rs], [r[s] for r in rs], "o-", label=f"{kind} {s[2:]}")
+    ax.set_xlabel("stitches")
+    ax.set_ylabel("seconds")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(plot, dpi=110)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
