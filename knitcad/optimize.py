@@ -181,23 +181,38 @@ class MinimizeResult:
     restarts: int
 
 
-def minimize_energy(fun, x0: FloatArray, **options: float) -> MinimizeResult:
+def minimize_energy(fun, x0: FloatArray, stop=None, check_every: int = 20, **options: float) -> MinimizeResult:
     """L-BFGS-B on ``fun(x) -> (f, grad)``; ``options`` override :data:`LBFGS_OPTIONS`.
 
     Restarts from the point reached when a line search fails, up to
     :data:`MAX_RESTARTS` times; ``success`` is scipy's convergence report of
-    the last run.
+    the last run. ``stop(x, f) -> str | None``, asked every ``check_every``
+    iterations, may end the run as converged, returning the reason.
     """
     opts = {**LBFGS_OPTIONS, **options}
     x, nit, nfev = np.asarray(x0, dtype=float), 0, 0
     f_prev = None
     success, message = False, ""
+    reason: list[str] = []
+    count = [0]
+
+    def callback(intermediate_result) -> None:
+        count[0] += 1
+        if stop is not None and count[0] % check_every == 0:
+            why = stop(intermediate_result.x, float(intermediate_result.fun))
+            if why:
+                reason.append(why)
+                raise StopIteration
+
     for restart in range(MAX_RESTARTS + 1):
-        res = minimize(fun, x, jac=True, method="L-BFGS-B", options=opts)
+        res = minimize(fun, x, jac=True, method="L-BFGS-B", options=opts, callback=callback)
         nit += int(res.nit)
         nfev += int(res.nfev)
         x = res.x
         success, message = bool(res.success), str(res.message)
+        if reason:
+            success, message = True, f"CONVERGENCE: {reason[-1]}"
+            break
         if success or "ABNORMAL" not in message:
             break
         # A line search that fails again from a fresh start without lowering F

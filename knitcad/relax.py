@@ -139,10 +139,10 @@ class RelaxResult:
     n_contacts: int
 
 
-#: The fabric's F is dominated by bending summed over every stitch; a loose
-#: relative stop ends the slow polishing of bending, which changes the shape
-#: by hundredths of a millimetre, once contacts and overlaps have settled.
-RELAX_OPTIONS = {"ftol": 1e-5, "maxiter": 3000}
+#: The fabric's F is dominated by bending summed over every stitch, whose slow
+#: polishing changes the shape by hundredths of a millimetre; the run ends on
+#: the geometric test in :func:`relax_fabric` (or scipy's own stop).
+RELAX_OPTIONS = {"ftol": 1e-9, "maxiter": 4000}
 
 
 def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, tolerances: Tolerances = DEFAULT_TOLERANCES) -> RelaxResult:
@@ -159,19 +159,24 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, toler
         return total_energy(x, cs, prob.contacts, R, D, ell, weights, state=state)
 
     _, _, e0 = total_energy(prob.x0, cs, prob.contacts, R, D, ell, weights, with_terms=True)
-    res = minimize_energy(fun, prob.x0, **RELAX_OPTIONS)
-    # The loose stop above settles contacts and overlaps, the terms that
-    # dominate F; if they are not yet well inside their tolerances, go on with
-    # the cells' tighter stop from where it ended.
-    nodes = cs.nodes(res.x)
-    dev = np.abs(contact_distances(cs, nodes, prob.contacts).distance - D).max() if prob.contacts else 0.0
-    close = find_close_pairs(cs, nodes, D)
-    depth = float((D - close.distance).max()) if close.size else 0.0
-    # Depth below 2R + gap that still leaves a surface gap of half the target.
-    if dev > 0.25 * tolerances.contact * R or depth > 0.5 * p.contact_gap + 0.25 * tolerances.interpenetration * R:
-        more = minimize_energy(fun, res.x)
-        res = type(res)(x=more.x, fun=more.fun, nit=res.nit + more.nit, nfev=res.nfev + more.nfev,
-                        success=more.success, message=more.message, restarts=res.restarts + more.restarts)
+    last = [float("inf")]
+
+    def settled(x: FloatArray, f: float) -> str | None:
+        """Converged once contacts and overlaps sit well inside their
+        tolerances and F has stopped changing (relative 1e-5 over the last
+        checks' iterations): what remains is the slow polishing of bending."""
+        nodes = cs.nodes(x)
+        dev = np.abs(contact_distances(cs, nodes, prob.contacts).distance - D).max() if prob.contacts else 0.0
+        close = find_close_pairs(cs, nodes, D)
+        depth = float((D - close.distance).max()) if close.size else 0.0
+        stalled = last[0] - f <= 1e-5 * max(abs(f), 1.0)
+        last[0] = f
+        # Depth below 2R + gap that still leaves a surface gap of half the target.
+        if stalled and dev <= 0.25 * tolerances.contact * R and depth <= 0.5 * p.contact_gap + 0.25 * tolerances.interpenetration * R:
+            return f"contacts within {dev / R:.1e} R, overlaps settled, F stationary to 1e-5"
+        return None
+
+    res = minimize_energy(fun, prob.x0, stop=settled, **RELAX_OPTIONS)
     _, _, e1 = total_energy(res.x, cs, prob.contacts, R, D, ell, weights, with_terms=True)
     nodes = cs.nodes(res.x)
     polys, s = [], 0
