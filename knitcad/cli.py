@@ -225,6 +225,17 @@ class StagedOutput:
 # --------------------------------------------------------------------------
 
 
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Wraps the description to the terminal width; keeps the epilog (preset list) as written."""
+
+    def _fill_text(self, text, width, indent):
+        if text.startswith("presets:") or "\n" in text:
+            return super()._fill_text(text, width, indent)
+        import textwrap
+
+        return textwrap.fill(" ".join(text.split()), width, initial_indent=indent, subsequent_indent=indent)
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, but errors are one line: ``knitcad: error: ...`` (exit 2)."""
 
@@ -254,6 +265,12 @@ def _param_options() -> argparse.ArgumentParser:
                    help=f"yarn radius R (default {d.yarn_radius:g})")
     g.add_argument("--gap", type=float, default=d.contact_gap, metavar="G",
                    help=f"surface gap at a contact (default {d.contact_gap:g})")
+    return p
+
+
+def _compute_options() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(add_help=False)
+    g = p.add_argument_group("computation")
     g.add_argument("--no-cache", action="store_true",
                    help="optimize the cells again instead of using the cell cache ($KNITCAD_CACHE)")
     g.add_argument("--workers", type=int, default=None, metavar="N",
@@ -287,7 +304,8 @@ def _presets_epilog() -> str:
 def make_parser() -> argparse.ArgumentParser:
     common = _common_options()
     params = _param_options()
-    fmt = argparse.RawDescriptionHelpFormatter
+    compute = _compute_options()
+    fmt = _Formatter
     parser = _Parser(
         prog=PROG,
         description="Optimized yarn-level B-rep geometry of knitted fabrics for finite element analysis.",
@@ -302,7 +320,7 @@ def make_parser() -> argparse.ArgumentParser:
     sub.required = True
 
     b = sub.add_parser(
-        "build", parents=[_pattern_options(), params, common], formatter_class=fmt,
+        "build", parents=[_pattern_options(), params, compute, common], formatter_class=fmt,
         help="build a fabric: STEP, IGES, yarns.json, report.json, preview.png",
         description="Build the fabric of PATTERN and write fabric.step, fabric.iges, yarns.json "
                     "(see --formats), report.json and preview.png into --out. Files appear only "
@@ -324,14 +342,15 @@ def make_parser() -> argparse.ArgumentParser:
         description="Read FILE.step and check that it holds one valid, closed solid per course of "
                     "the pattern (named course_00, course_01, ... if named), then run a boolean "
                     "common between every two solids whose bounding boxes overlap. Prints a table; "
-                    "exits 1 if anything fails.",
+                    "exits 1 if anything fails. The parameter options are only validated (the "
+                    "geometry comes from the file).",
     )
     c.add_argument("file", metavar="FILE.step", help="the STEP file to check")
     c.add_argument("--json", action="store_true", help="print the result as JSON instead of a table")
     c.set_defaults(func=cmd_check)
 
     ce = sub.add_parser(
-        "cells", parents=[params, common], formatter_class=fmt,
+        "cells", parents=[params, compute, common], formatter_class=fmt,
         help="optimize (or load) the eight cells and print their energies and gaps",
         description="Optimize the eight cells for the parameters (or load them from the cache) "
                     "and print one row per cell.",
@@ -348,7 +367,7 @@ def make_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_report)
 
     pv = sub.add_parser(
-        "preview", parents=[_pattern_options(), params, common], formatter_class=fmt,
+        "preview", parents=[_pattern_options(), params, compute, common], formatter_class=fmt,
         help="render preview.png of the centrelines (no CAD)",
         description="Build the centrelines of PATTERN and render them as a PNG (no CAD solids).",
         epilog=_presets_epilog(),
@@ -358,7 +377,7 @@ def make_parser() -> argparse.ArgumentParser:
     pv.set_defaults(func=cmd_preview)
 
     m = sub.add_parser(
-        "mesh", parents=[_pattern_options(), params, common], formatter_class=fmt,
+        "mesh", parents=[_pattern_options(), params, compute, common], formatter_class=fmt,
         help="build, export fabric.step and mesh it into an ABAQUS/CalculiX deck",
         description="Build the fabric, export fabric.step into DIR, mesh it with tetrahedra and "
                     "write fabric.inp (ABAQUS/CalculiX) and report.json (with a 'mesh' key). "
@@ -442,6 +461,11 @@ def _table(rows: Sequence[Sequence[str]], header: Sequence[str], out: TextIO, ri
         print(line(r), file=out)
 
 
+def _check_workers(args) -> None:
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+
+
 def _build(args, pattern, params, progress):
     from .model import build
 
@@ -473,8 +497,7 @@ def cmd_build(args, out: TextIO, err: TextIO) -> int:
     formats = _formats(args.formats)
     params = _params(args)
     pattern = _pattern(args)
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    _check_workers(args)
     progress = ProgressPrinter(err, quiet=quiet)
     t_start = time.perf_counter()
     with StagedOutput(args.out) as stage:
@@ -584,6 +607,7 @@ def cmd_cells(args, out: TextIO, err: TextIO) -> int:
 
     quiet = getattr(args, "quiet", False)
     params = _params(args)
+    _check_workers(args)
     progress = ProgressPrinter(err, quiet=quiet)
     progress("cells", 0, 1)
     lib = optimized_cells(params, use_cache=not args.no_cache, workers=args.workers or 1)
@@ -708,6 +732,7 @@ def cmd_preview(args, out: TextIO, err: TextIO) -> int:
         raise UsageError(f"cannot write {target}: directory {parent} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise UsageError(f"cannot write {target}: directory {parent} is not writable")
+    _check_workers(args)
     progress = ProgressPrinter(err, quiet=quiet)
     fabric = _build(args, pattern, params, progress)
     progress("preview", 0, 1)
@@ -745,6 +770,7 @@ def cmd_mesh(args, out: TextIO, err: TextIO) -> int:
         raise UsageError(f"--ccx-timeout must be a positive number, got {args.ccx_timeout:g}")
     if args.run_ccx and shutil.which("ccx") is None:
         raise UsageError("--run-ccx: the CalculiX executable 'ccx' is not on PATH")
+    _check_workers(args)
     progress = ProgressPrinter(err, quiet=quiet)
     t_start = time.perf_counter()
     with StagedOutput(args.out) as stage:

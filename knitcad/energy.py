@@ -177,53 +177,109 @@ class ContactState:
         self.closest: tuple[FloatArray, FloatArray] | None = None
 
 
+#: Half-width (segments) of the windows around a contact's seed in which its
+#: XY crossing is sought, and polyline samples per segment for the search.
+CROSSING_WINDOW = 1.25
+CROSSING_SAMPLES = 16
+
+
 def track_crossings(
     cs: CurveSet,
     nodes: FloatArray,
     contacts: tuple[Contact, ...],
     start: tuple[FloatArray, FloatArray] | None = None,
-    iterations: int = 30,
-    tol: float = 1e-13,
+    iterations: int = 8,
 ) -> tuple[FloatArray, FloatArray]:
     """Parameters (u_a, u_b) where each contact's two curves cross in the XY
-    projection: Newton's method on C_a,xy(u_a) = C_b,xy(u_b), from the
-    contacts' seeds (or ``start``).
+    projection, within fixed windows around the contact's seed.
 
-    A transversal crossing moves smoothly with the control points, so the
-    contact it defines does too.
+    Dense polylines of the two windows give the crossing nearest the seed;
+    Newton's method on C_a,xy(u_a) = C_b,xy(u_b) polishes it. The result
+    depends on the control points only -- never on earlier evaluations -- and
+    moves smoothly with them (a transversal crossing), so the contact it
+    defines does too. ``start`` is accepted for API compatibility and ignored.
     """
+    del start
+    m = len(contacts)
     pa = np.array([c.piece_a for c in contacts])
     pb = np.array([c.piece_b for c in contacts])
-    if start is None:
-        ua = np.array([c.u_a for c in contacts], dtype=float)
-        ub = np.array([c.u_b for c in contacts], dtype=float)
-    else:
-        ua, ub = start[0].copy(), start[1].copy()
-    hi_a = cs.piece_n_segments[pa].astype(float)
-    hi_b = cs.piece_n_segments[pb].astype(float)
+    sa0 = np.array([c.u_a for c in contacts], dtype=float)
+    sb0 = np.array([c.u_b for c in contacts], dtype=float)
+    na_seg = cs.piece_n_segments[pa].astype(float)
+    nb_seg = cs.piece_n_segments[pb].astype(float)
+    lo_a, hi_a = np.maximum(sa0 - CROSSING_WINDOW, 0.0), np.minimum(sa0 + CROSSING_WINDOW, na_seg)
+    lo_b, hi_b = np.maximum(sb0 - CROSSING_WINDOW, 0.0), np.minimum(sb0 + CROSSING_WINDOW, nb_seg)
+    k = int(2 * CROSSING_WINDOW * CROSSING_SAMPLES) + 1
+    g = np.linspace(0.0, 1.0, k)
+    ua_grid = lo_a[:, None] + g[None, :] * (hi_a - lo_a)[:, None]  # (m, k)
+    ub_grid = lo_b[:, None] + g[None, :] * (hi_b - lo_b)[:, None]
     coef = segment_coefficients(cs, nodes)
+    A, _, _ = _derivatives(cs, coef, np.repeat(pa, k), ua_grid.reshape(-1))
+    B, _, _ = _derivatives(cs, coef, np.repeat(pb, k), ub_grid.reshape(-1))
+    A = A[:, :2].reshape(m, k, 2)
+    B = B[:, :2].reshape(m, k, 2)
+    a0, da = A[:, :-1, None, :], (A[:, 1:] - A[:, :-1])[:, :, None, :]  # (m, k-1, 1, 2)
+    b0, db = B[:, None, :-1, :], (B[:, 1:] - B[:, :-1])[:, None, :, :]  # (m, 1, k-1, 2)
+    rel = b0 - a0
+    den = da[..., 0] * db[..., 1] - da[..., 1] * db[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta = (rel[..., 0] * db[..., 1] - rel[..., 1] * db[..., 0]) / den
+        tb = (rel[..., 0] * da[..., 1] - rel[..., 1] * da[..., 0]) / den
+    hit = (np.abs(den) > 1e-14) & (ta >= 0) & (ta <= 1) & (tb >= 0) & (tb <= 1)
+    step_a = ((hi_a - lo_a) / (k - 1))[:, None, None]
+    step_b = ((hi_b - lo_b) / (k - 1))[:, None, None]
+    ia = np.arange(k - 1)[None, :, None]
+    ib = np.arange(k - 1)[None, None, :]
+    cand_a = lo_a[:, None, None] + (ia + np.nan_to_num(ta)) * step_a
+    cand_b = lo_b[:, None, None] + (ib + np.nan_to_num(tb)) * step_b
+    dist = np.where(hit, np.abs(cand_a - sa0[:, None, None]) + np.abs(cand_b - sb0[:, None, None]), np.inf)
+    flat = dist.reshape(m, -1)
+    best = np.argmin(flat, axis=1)
+    found = np.isfinite(flat[np.arange(m), best])
+    ua = np.where(found, cand_a.reshape(m, -1)[np.arange(m), best], sa0)
+    ub = np.where(found, cand_b.reshape(m, -1)[np.arange(m), best], sb0)
     for _ in range(iterations):
-        ca, da, _ = _derivatives(cs, coef, pa, ua)
-        cb, db, _ = _derivatives(cs, coef, pb, ub)
+        ca, da1, _ = _derivatives(cs, coef, pa, ua)
+        cb, db1, _ = _derivatives(cs, coef, pb, ub)
         r = (ca - cb)[:, :2]
-        # J = [da_xy, -db_xy]; solve J s = -r.
-        j11, j21 = da[:, 0], da[:, 1]
-        j12, j22 = -db[:, 0], -db[:, 1]
+        j11, j21 = da1[:, 0], da1[:, 1]
+        j12, j22 = -db1[:, 0], -db1[:, 1]
         det = j11 * j22 - j12 * j21
         det = np.where(np.abs(det) < 1e-12, 1e-12, det)
-        sa = np.clip(-(j22 * r[:, 0] - j12 * r[:, 1]) / det, -0.5, 0.5)
-        sb = np.clip(-(-j21 * r[:, 0] + j11 * r[:, 1]) / det, -0.5, 0.5)
-        ua = np.clip(ua + sa, 0.0, hi_a)
-        ub = np.clip(ub + sb, 0.0, hi_b)
-        if np.abs(sa).max() + np.abs(sb).max() < tol:
-            break
+        sa = np.clip(-(j22 * r[:, 0] - j12 * r[:, 1]) / det, -0.1, 0.1)
+        sb = np.clip(-(-j21 * r[:, 0] + j11 * r[:, 1]) / det, -0.1, 0.1)
+        ua = np.clip(ua + sa, lo_a, hi_a)
+        ub = np.clip(ub + sb, lo_b, hi_b)
     return ua, ub
 
 
 #: Half-width, in segment parameters, of the window around a contact's XY
 #: crossing in which its closest points are sought.
-CONTACT_WINDOW = 0.75
+CONTACT_WINDOW = 0.35
 _GRID = np.linspace(0.0, 1.0, 9)
+
+
+def crossing_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, ...]) -> ClosePairs:
+    """Distance between the two curves at each contact's XY crossing: the
+    separation in Z of the two points that coincide in the projection.
+
+    A smooth function of the control points (the crossing moves smoothly),
+    with no minimum to search for: this is what the contact term of the
+    energy holds at 2R + gap. Where the crossing is oblique, the exact closest
+    points lie beside it and a little closer; the interpenetration term keeps
+    those at 2R + gap too, and the checks measure them
+    (:func:`contact_distances`).
+    """
+    if not contacts:
+        z = np.zeros(0)
+        zi = np.zeros(0, dtype=np.int64)
+        return ClosePairs(zi, z, zi, z, np.zeros((0, 3)), np.zeros((0, 3)), z)
+    pa = np.array([c.piece_a for c in contacts])
+    pb = np.array([c.piece_b for c in contacts])
+    ua, ub = track_crossings(cs, nodes, contacts)
+    pa_pt, _, _ = cs.evaluate(nodes, pa, ua)
+    pb_pt, _, _ = cs.evaluate(nodes, pb, ub)
+    return ClosePairs(pa, ua, pb, ub, pa_pt, pb_pt, np.linalg.norm(pa_pt - pb_pt, axis=1))
 
 
 def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, ...], state: ContactState | None = None) -> ClosePairs:
@@ -292,7 +348,7 @@ def _pair_gradient(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, pairs
 
 
 #: Samples per segment for the interpenetration term.
-PENETRATION_SAMPLES = 8
+PENETRATION_SAMPLES = 12
 _PT = (np.arange(PENETRATION_SAMPLES) + 0.5) / PENETRATION_SAMPLES
 _PW = segment_weights(_PT, 0)
 
@@ -350,10 +406,10 @@ def total_energy(
     dev = (cp.distance - D) / R
     e_contact = float(dev @ dev)
     _pair_gradient(cs, nodes, Gd, cp, 2.0 * dev / R)
-    # Interpenetration anywhere (designed contacts included): the smooth
-    # sample-pair term, plus the exact local minima for what falls between
-    # samples (near the optimum those are rare and shallow, so the small jumps
-    # a vanishing minimum causes do not trouble the line search).
+    # Interpenetration anywhere (designed contacts included): over sample
+    # pairs (smooth), and over the exact local minima for what falls between
+    # samples (a minimum can appear or vanish below 2R + gap, a small jump in
+    # F near the optimum, which the restarts in minimize_energy get past).
     e_pen = penetration_term(cs, nodes, Gd, D, R, weights.penetration)
     close = find_close_pairs(cs, nodes, D)
     pen = np.maximum(0.0, D - close.distance) / R

@@ -324,6 +324,92 @@ def test_debug_reraises(tmp_path):
 
 
 # --------------------------------------------------------------------------
+# build plumbing with a stand-in fabric (no geometry): failure and subsets
+# --------------------------------------------------------------------------
+
+
+class _FakeInterference:
+    def __init__(self, passed: bool):
+        self.passed = passed
+        self.failures = () if passed else ("course_00/stitch_01 x course_01/stitch_01: common volume 0.5",
+                                           "course_01/stitch_02 x course_02/stitch_02: common volume 0.4")
+        self.pairs = (1, 2, 3)
+        self.max_relative_common = 0.0 if passed else 0.01
+
+
+class _FakeFabric:
+    def __init__(self, passed: bool):
+        from types import SimpleNamespace
+
+        self.library = SimpleNamespace(from_cache=True)
+        self.solids = [1, 2]
+        self.timings = {}
+        self._passed = passed
+        self.checked = False
+
+    def check(self, workers=None):
+        self.checked = True
+        return _FakeInterference(self._passed)
+
+    def _touch(self, path):
+        Path(path).write_text("x")
+        return Path(path)
+
+    export_step = export_iges = write_yarns_json = render_preview = _touch
+
+    def report(self):
+        return {"pattern": "kp", "courses": [], "contacts": [{"gap": 0.005}],
+                "interference": {"passed": self._passed}}
+
+    def write_report(self, path):
+        Path(path).write_text(json.dumps(self.report()))
+        return Path(path)
+
+
+@pytest.fixture
+def fake_build(monkeypatch):
+    made = []
+
+    def install(passed: bool):
+        def fake(pattern, params=None, **kw):
+            f = _FakeFabric(passed)
+            made.append(f)
+            return f
+
+        monkeypatch.setattr("knitcad.model.build", fake)
+        return made
+
+    return install
+
+
+def test_build_interference_failure_writes_only_report(fake_build, tmp_path, capsys):
+    fake_build(False)
+    out = tmp_path / "out"
+    assert main(["build", "--out", str(out)]) == 1
+    o, e = capsys.readouterr()
+    line = _one_error_line("\n".join(ln for ln in e.splitlines() if ln.startswith("knitcad:")))
+    assert "yarn interference in 2 of 3" in line and "report.json" in line and "and 1 more" in line
+    assert sorted(p.name for p in out.iterdir()) == ["report.json"]
+    assert json.loads((out / "report.json").read_text())["interference"]["passed"] is False
+
+
+def test_build_formats_subset_and_no_check(fake_build, tmp_path, capsys):
+    made = fake_build(True)
+    out = tmp_path / "out"
+    assert main(["build", "--out", str(out), "--formats", "json", "--no-check"]) == 0
+    o, e = capsys.readouterr()
+    assert sorted(p.name for p in out.iterdir()) == ["preview.png", "report.json", "yarns.json"]
+    assert not made[0].checked
+    assert "not checked (--no-check)" in o
+
+
+def test_build_quiet_prints_nothing(fake_build, tmp_path, capsys):
+    fake_build(True)
+    assert main(["build", "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    assert capsys.readouterr() == ("", "")
+
+
+# --------------------------------------------------------------------------
 # help, module entry point, helpers
 # --------------------------------------------------------------------------
 
