@@ -266,15 +266,11 @@ class KnitFabric:
             },
             "timings_seconds": dict(self.timings),
         }
-        try:
-            import cadquery
-            from OCP.Standard import Standard_Version
+        from .cad import kernel_versions
 
-            rep["cadquery_version"] = cadquery.__version__
-            rep["opencascade_version"] = Standard_Version.String_s()
-        except Exception:  # noqa: BLE001 - versions are informative only
-            rep["cadquery_version"] = None
-            rep["opencascade_version"] = None
+        versions = kernel_versions()
+        rep["cadquery_version"] = versions["cadquery"]
+        rep["opencascade_version"] = versions["opencascade"]
         if self._interference is not None:
             ir = self._interference
             rep["interference"] = {

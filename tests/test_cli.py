@@ -120,8 +120,6 @@ def test_build_report_contents(built):
         assert k in t, k
 
 
-@pytest.mark.xfail(reason="API bug: KnitFabric.report() imports OCP.Standard.Standard_Version, which OCP 7.9 "
-                          "does not have, so both versions come out None", strict=False)
 def test_build_report_versions(built):
     rep = json.loads((built.out / "report.json").read_text())
     assert rep["cadquery_version"] and rep["opencascade_version"]

@@ -34,3 +34,21 @@ __all__ = [
     "read_iges",
     "iges_entity_counts",
 ]
+
+
+def kernel_versions() -> dict[str, str | None]:
+    """Versions of cadquery and of the OpenCascade kernel (as OCP reports it)."""
+    out: dict[str, str | None] = {"cadquery": None, "opencascade": None}
+    try:
+        import cadquery
+
+        out["cadquery"] = cadquery.__version__
+    except Exception:  # noqa: BLE001 - informative only
+        pass
+    try:
+        import OCP
+
+        out["opencascade"] = getattr(OCP, "__version__", None)
+    except Exception:  # noqa: BLE001
+        pass
+    return out
