@@ -172,7 +172,7 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, toler
         stalled = last[0] - f <= 1e-5 * max(abs(f), 1.0)
         last[0] = f
         # Depth below 2R + gap that still leaves a surface gap of half the target.
-        if stalled and dev <= 0.25 * tolerances.contact * R and depth <= 0.5 * p.contact_gap + 0.25 * tolerances.interpenetration * R:
+        if stalled and dev <= 0.5 * tolerances.contact * R and depth <= 0.5 * p.contact_gap + 0.5 * tolerances.interpenetration * R:
             return f"contacts within {dev / R:.1e} R, overlaps settled, F stationary to 1e-5"
         return None
 
