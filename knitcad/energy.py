@@ -335,6 +335,51 @@ def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, 
     return ClosePairs(pa, ua[pick], pb, ub[pick], pa_pt[pick], pb_pt[pick], dist.min(axis=1))
 
 
+def _window_gradient(
+    cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, contacts: tuple[Contact, ...], cp: ClosePairs, dE_dd: FloatArray
+) -> None:
+    """The part of a contact's gradient that comes from its window moving.
+
+    Where a contact's closest point sits on an edge of its window, and that
+    edge is the XY crossing +- CONTACT_WINDOW (not the end of the yarn), the
+    closest point moves with the crossing: d depends on the control points
+    also through u_cross. Implicit differentiation of C_a,xy(u_a) =
+    C_b,xy(u_b) gives du_cross = -J^-1 (W_a dP_a - W_b dP_b)_xy with
+    J = [C_a,xy', -C_b,xy'].
+    """
+    if not contacts:
+        return
+    ua_c, ub_c = track_crossings(cs, nodes, contacts)
+    eps = 1e-9
+    n_a = cs.piece_n_segments[cp.piece_a]
+    n_b = cs.piece_n_segments[cp.piece_b]
+    on_a = ((np.abs(cp.u_a - (ua_c - CONTACT_WINDOW)) < eps) & (ua_c - CONTACT_WINDOW > 0.0)) | (
+        (np.abs(cp.u_a - (ua_c + CONTACT_WINDOW)) < eps) & (ua_c + CONTACT_WINDOW < n_a))
+    on_b = ((np.abs(cp.u_b - (ub_c - CONTACT_WINDOW)) < eps) & (ub_c - CONTACT_WINDOW > 0.0)) | (
+        (np.abs(cp.u_b - (ub_c + CONTACT_WINDOW)) < eps) & (ub_c + CONTACT_WINDOW < n_b))
+    idx = np.flatnonzero(on_a | on_b)
+    if idx.size == 0:
+        return
+    pa, pb = cp.piece_a[idx], cp.piece_b[idx]
+    # dd/du at the closest points.
+    da, _, _ = cs.evaluate(nodes, pa, cp.u_a[idx], 1)
+    db, _, _ = cs.evaluate(nodes, pb, cp.u_b[idx], 1)
+    unit = (cp.point_a[idx] - cp.point_b[idx]) / np.maximum(cp.distance[idx], 1e-300)[:, None]
+    lam_a = np.where(on_a[idx], dE_dd[idx] * np.einsum("md,md->m", unit, da), 0.0)
+    lam_b = np.where(on_b[idx], -dE_dd[idx] * np.einsum("md,md->m", unit, db), 0.0)
+    # J at the crossing and mu = -J^-T lambda.
+    ca1, sa, wa = cs.evaluate(nodes, pa, ua_c[idx], 1)
+    cb1, sb, wb = cs.evaluate(nodes, pb, ub_c[idx], 1)
+    J = np.stack([np.stack([ca1[:, 0], -cb1[:, 0]], axis=1), np.stack([ca1[:, 1], -cb1[:, 1]], axis=1)], axis=1)
+    lam = np.stack([lam_a, lam_b], axis=1)
+    mu = -np.linalg.solve(np.transpose(J, (0, 2, 1)), lam[:, :, None])[:, :, 0]  # (k, 2)
+    vec = np.concatenate([mu, np.zeros((mu.shape[0], 1))], axis=1)
+    _, sa0, wa0 = cs.evaluate(nodes, pa, ua_c[idx])
+    _, sb0, wb0 = cs.evaluate(nodes, pb, ub_c[idx])
+    _scatter(node_grad, cs, sa0, wa0, vec)
+    _scatter(node_grad, cs, sb0, wb0, -vec)
+
+
 def _pair_gradient(cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, pairs: ClosePairs, dE_dd: FloatArray) -> None:
     if pairs.size == 0:
         return
@@ -406,6 +451,7 @@ def total_energy(
     dev = (cp.distance - D) / R
     e_contact = float(dev @ dev)
     _pair_gradient(cs, nodes, Gd, cp, 2.0 * dev / R)
+    _window_gradient(cs, nodes, Gd, contacts, cp, 2.0 * dev / R)
     # Interpenetration anywhere (designed contacts included): over sample
     # pairs (smooth), and over the exact local minima for what falls between
     # samples (a minimum can appear or vanish below 2R + gap, a small jump in

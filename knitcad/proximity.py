@@ -81,7 +81,7 @@ def refine_closest(
     piece_b: np.ndarray,
     u_b: FloatArray,
     iterations: int = 40,
-    tol: float = 1e-11,
+    tol: float = 1e-13,
     bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Local minima of |C_a(u_a) - C_b(u_b)|, clamped to each piece's range.
@@ -123,6 +123,13 @@ def refine_closest(
         dd = a11 * a22 - h12 * h12
         sa = -(a22 * ga - h12 * gb) / dd
         sb = -(a11 * gb - h12 * ga) / dd
+        # Projected Newton: a coordinate on its bound whose step points outward
+        # stays there, and the other takes its own 1-D Newton step.
+        ua_i, ub_i = ua[idx], ub[idx]
+        fix_a = ((ua_i <= lo_a[idx]) & (sa < 0)) | ((ua_i >= hi_a[idx]) & (sa > 0))
+        fix_b = ((ub_i <= lo_b[idx]) & (sb < 0)) | ((ub_i >= hi_b[idx]) & (sb > 0))
+        sa = np.where(fix_a, 0.0, np.where(fix_b, -ga / a11, sa))
+        sb = np.where(fix_b, 0.0, np.where(fix_a, -gb / a22, sb))
         sa = np.clip(sa, -0.5, 0.5)
         sb = np.clip(sb, -0.5, 0.5)
         # Backtracking: the curves are only C1 at segment joints, where Newton's

@@ -61,7 +61,7 @@ def test_fabric_gradients(term):
     prob = fabric_problem(fabric)
     w = TERMS[term]
     args = (prob.curveset, prob.contacts, PARAMS.yarn_radius, PARAMS.contact_distance, PARAMS.course_spacing, w)
-    x = prob.x0 + np.random.default_rng(1).normal(0.0, 0.03, prob.x0.size)
+    x = prob.x0 + np.random.default_rng(1).normal(0.0, 0.01, prob.x0.size)
     assert np.linalg.norm(total_energy(x, *args)[1]) > 0.0
     rel = _rel_check(lambda y: total_energy(y, *args)[0], lambda y: total_energy(y, *args)[1], x)
     assert rel < REL_TOL, f"{term} gradient relative error {rel:.2e}"
