@@ -163,20 +163,21 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, toler
 
     def settled(x: FloatArray, f: float) -> str | None:
         """Converged once contacts and overlaps sit well inside their
-        tolerances and F has stopped changing (relative 1e-5 over the last
-        checks' iterations): what remains is the slow polishing of bending."""
+        tolerances and F changes by less than 1e-4 (relative) over
+        ``check_every`` iterations: what remains is the slow polishing of
+        bending, which moves the yarn by hundredths of a millimetre."""
         nodes = cs.nodes(x)
         dev = np.abs(contact_distances(cs, nodes, prob.contacts).distance - D).max() if prob.contacts else 0.0
         close = find_close_pairs(cs, nodes, D)
         depth = float((D - close.distance).max()) if close.size else 0.0
-        stalled = last[0] - f <= 1e-5 * max(abs(f), 1.0)
+        stalled = last[0] - f <= 1e-4 * max(abs(f), 1.0)
         last[0] = f
         # Depth below 2R + gap that still leaves a surface gap of half the target.
         if stalled and dev <= 0.5 * tolerances.contact * R and depth <= 0.5 * p.contact_gap + 0.5 * tolerances.interpenetration * R:
-            return f"contacts within {dev / R:.1e} R, overlaps settled, F stationary to 1e-5"
+            return f"contacts within {dev / R:.1e} R, overlaps settled, F stationary to 1e-4"
         return None
 
-    res = minimize_energy(fun, prob.x0, stop=settled, **RELAX_OPTIONS)
+    res = minimize_energy(fun, prob.x0, stop=settled, check_every=10, **RELAX_OPTIONS)
     _, _, e1 = total_energy(res.x, cs, prob.contacts, R, D, ell, weights, with_terms=True)
     nodes = cs.nodes(res.x)
     polys, s = [], 0
