@@ -16,7 +16,7 @@ where the assembly is already optimal it stops at once.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.sparse as sp
@@ -145,9 +145,19 @@ class RelaxResult:
 RELAX_OPTIONS = {"ftol": 1e-9, "maxiter": 4000}
 
 
+#: Factor on alpha for the relaxation (see relax_fabric).
+RELAX_CONTACT_STIFFENING = 4.0
+#: Further runs allowed when a run stops before the contacts have settled.
+RELAX_ROUNDS = 3
+
+
 def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, tolerances: Tolerances = DEFAULT_TOLERANCES) -> RelaxResult:
     """Minimize the cost function over the assembled fabric's control points."""
     t0 = time.perf_counter()
+    # Contacts held four times stiffer than in the cells: on the whole fabric,
+    # locked nodes and the edges leave some contacts fewer ways to close, and a
+    # softer pull would leave them a few thousandths of R apart.
+    weights = replace(weights, alpha=RELAX_CONTACT_STIFFENING * weights.alpha)
     prob = fabric_problem(fabric)
     p = fabric.params
     R, D, ell = p.yarn_radius, p.contact_distance, p.course_spacing
@@ -178,6 +188,19 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, toler
         return None
 
     res = minimize_energy(fun, prob.x0, stop=settled, check_every=10, **RELAX_OPTIONS)
+    # A run can end on scipy's own test (or a line search at its precision
+    # limit) before the contacts have settled; go on from where it stopped,
+    # with fresh curvature memory, a few times.
+    for _ in range(RELAX_ROUNDS):
+        last[0] = float("inf")
+        if res.message.startswith("CONVERGENCE: contacts within"):
+            break
+        last[0] = res.fun
+        if settled(res.x, res.fun):
+            break
+        more = minimize_energy(fun, res.x, stop=settled, check_every=10, **RELAX_OPTIONS)
+        res = type(res)(x=more.x, fun=more.fun, nit=res.nit + more.nit, nfev=res.nfev + more.nfev,
+                        success=more.success, message=more.message, restarts=res.restarts + more.restarts)
     _, _, e1 = total_energy(res.x, cs, prob.contacts, R, D, ell, weights, with_terms=True)
     nodes = cs.nodes(res.x)
     polys, s = [], 0

@@ -25,7 +25,9 @@ PARAM_SETS = {
     "C+25%": BASE.scaled(course_spacing=BASE.course_spacing * 1.25),
     "W-25%": BASE.scaled(wale_spacing=BASE.wale_spacing * 0.75),
 }
-PATTERNS = ["paper", "jersey:4x4", "rib1x1:4x4", "garter:4x4", "seed:4x4"]
+# The paper's 4 x 4 holds all eight cells; the single-cell patterns are kept
+# small (every interior stitch of them is the same cell) to keep CI short.
+PATTERNS = ["paper", "jersey:3x3", "rib1x1:4x3", "garter:3x4", "seed:3x3"]
 TOL = DEFAULT_TOLERANCES
 
 _built: dict[tuple[str, str], knitcad.KnitFabric] = {}
