@@ -157,7 +157,13 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, toler
     # Contacts held four times stiffer than in the cells: on the whole fabric,
     # locked nodes and the edges leave some contacts fewer ways to close, and a
     # softer pull would leave them a few thousandths of R apart.
-    weights = replace(weights, alpha=RELAX_CONTACT_STIFFENING * weights.alpha)
+    # The curvature barrier is stiffened alike, so the stronger pull cannot
+    # bend the yarn past it.
+    weights = replace(
+        weights,
+        alpha=RELAX_CONTACT_STIFFENING * weights.alpha,
+        curvature=RELAX_CONTACT_STIFFENING * weights.curvature,
+    )
     prob = fabric_problem(fabric)
     p = fabric.params
     R, D, ell = p.yarn_radius, p.contact_distance, p.course_spacing
