@@ -282,7 +282,13 @@ def crossing_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact,
     return ClosePairs(pa, ua, pb, ub, pa_pt, pb_pt, np.linalg.norm(pa_pt - pb_pt, axis=1))
 
 
-def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, ...], state: ContactState | None = None) -> ClosePairs:
+def contact_distances(
+    cs: CurveSet,
+    nodes: FloatArray,
+    contacts: tuple[Contact, ...],
+    state: ContactState | None = None,
+    crossings: tuple[FloatArray, FloatArray] | None = None,
+) -> ClosePairs:
     """Refined closest points of the designed contacts.
 
     Each contact follows its crossing in the XY projection
@@ -292,7 +298,8 @@ def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, 
     it is continuous even where it holds two local minima that trade places (a
     single Newton seed could hop between them from one evaluation to the
     next). A 9 x 9 grid picks the basin; Newton's method, clamped to the
-    window, finishes.
+    window, finishes. ``crossings``: the result of :func:`track_crossings`
+    for these nodes, when the caller has it already.
     """
     if not contacts:
         z = np.zeros(0)
@@ -301,7 +308,7 @@ def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, 
     m = len(contacts)
     pa = np.array([c.piece_a for c in contacts])
     pb = np.array([c.piece_b for c in contacts])
-    ua0, ub0 = track_crossings(cs, nodes, contacts, None if state is None else state.crossing)
+    ua0, ub0 = crossings if crossings is not None else track_crossings(cs, nodes, contacts)
     if state is not None:
         state.crossing = (ua0, ub0)
     lo_a = np.maximum(ua0 - CONTACT_WINDOW, 0.0)
@@ -336,7 +343,13 @@ def contact_distances(cs: CurveSet, nodes: FloatArray, contacts: tuple[Contact, 
 
 
 def _window_gradient(
-    cs: CurveSet, nodes: FloatArray, node_grad: FloatArray, contacts: tuple[Contact, ...], cp: ClosePairs, dE_dd: FloatArray
+    cs: CurveSet,
+    nodes: FloatArray,
+    node_grad: FloatArray,
+    contacts: tuple[Contact, ...],
+    cp: ClosePairs,
+    dE_dd: FloatArray,
+    crossings: tuple[FloatArray, FloatArray],
 ) -> None:
     """The part of a contact's gradient that comes from its window moving.
 
@@ -349,7 +362,7 @@ def _window_gradient(
     """
     if not contacts:
         return
-    ua_c, ub_c = track_crossings(cs, nodes, contacts)
+    ua_c, ub_c = crossings
     eps = 1e-9
     n_a = cs.piece_n_segments[cp.piece_a]
     n_b = cs.piece_n_segments[cp.piece_b]
@@ -447,11 +460,15 @@ def total_energy(
     R, D = radius, contact_distance
     Gd = np.zeros_like(nodes)  # gradient of F_distance
     # Designed contacts: two-sided.
-    cp = contact_distances(cs, nodes, contacts, state)
+    # The crossings are found once and serve both the distances and the
+    # gradient of the windows they centre.
+    crossings = track_crossings(cs, nodes, contacts) if contacts else None
+    cp = contact_distances(cs, nodes, contacts, state, crossings)
     dev = (cp.distance - D) / R
     e_contact = float(dev @ dev)
     _pair_gradient(cs, nodes, Gd, cp, 2.0 * dev / R)
-    _window_gradient(cs, nodes, Gd, contacts, cp, 2.0 * dev / R)
+    if crossings is not None:
+        _window_gradient(cs, nodes, Gd, contacts, cp, 2.0 * dev / R, crossings)
     # Interpenetration anywhere (designed contacts included): over sample
     # pairs (smooth), and over the exact local minima for what falls between
     # samples (a minimum can appear or vanish below 2R + gap, a small jump in
