@@ -22,7 +22,7 @@ from .energy import EnergyWeights
 from .params import FabricParams
 
 #: Bump when the cell geometry (tables, links, locks, energies) changes.
-GEOMETRY_VERSION = 11
+GEOMETRY_VERSION = 12
 
 
 def cache_dir() -> Path:

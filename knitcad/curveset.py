@@ -72,6 +72,8 @@ class CurveSet:
     seg_active: np.ndarray = field(init=False, repr=False)  # (S,) bool
     piece_seg0: np.ndarray = field(init=False, repr=False)  # (P,) int first global segment
     piece_n_segments: np.ndarray = field(init=False, repr=False)  # (P,) int
+    group_segments: np.ndarray = field(init=False, repr=False)  # (G, k) int global segments, -1 padded
+    group_targets: np.ndarray = field(init=False, repr=False)  # (G,) float target lengths
 
     def __post_init__(self) -> None:
         windows, piece, local, course, pos, active, seg0 = [], [], [], [], [], [], []
@@ -96,6 +98,12 @@ class CurveSet:
         object.__setattr__(self, "seg_active", cat(active).astype(bool))
         object.__setattr__(self, "piece_seg0", np.array(seg0, dtype=np.int64))
         object.__setattr__(self, "piece_n_segments", np.array([p.n_segments for p in self.pieces], dtype=np.int64))
+        k = max((g.n_segments for g in self.length_groups), default=0)
+        groups = -np.ones((len(self.length_groups), k), dtype=np.int64)
+        for i, g in enumerate(self.length_groups):
+            groups[i, : g.n_segments] = self.piece_seg0[g.piece] + g.first_segment + np.arange(g.n_segments)
+        object.__setattr__(self, "group_segments", groups)
+        object.__setattr__(self, "group_targets", np.array([g.target for g in self.length_groups], dtype=float))
 
     @property
     def n_free(self) -> int:

@@ -22,12 +22,11 @@ from .curveset import CurveSet, LengthGroup, Piece
 from .energy import (
     DEFAULT_WEIGHTS,
     Contact,
-    ContactState,
     EnergyTerms,
     EnergyWeights,
     contact_distances,
     group_lengths,
-    total_energy,
+    energy_function,
 )
 from .errors import OptimizationError
 from .params import DEFAULT_TOLERANCES, FabricParams, Tolerances
@@ -240,15 +239,12 @@ def optimize_cell(
     contacts = designed_contacts(cs, cs.nodes(cmap.x0))
     R, D, ell = params.yarn_radius, params.contact_distance, params.course_spacing
 
-    state = ContactState()
 
-    def fun(x: FloatArray):
-        return total_energy(x, cs, contacts, R, D, ell, weights, state=state)
-
-    _, _, e0 = total_energy(cmap.x0, cs, contacts, R, D, ell, weights, with_terms=True)
+    fun = energy_function(cs, contacts, R, D, ell, weights)
+    _, _, e0 = fun(cmap.x0, True)
     res = minimize_energy(fun, cmap.x0)
     x = res.x
-    _, _, e1 = total_energy(x, cs, contacts, R, D, ell, weights, with_terms=True)
+    _, _, e1 = fun(x, True)
     nodes = cs.nodes(x)
     gaps = contact_distances(cs, nodes, contacts).distance - 2 * R
     close = find_close_pairs(cs, nodes, 4 * R)

@@ -1,6 +1,6 @@
 """Closest points between yarn centrelines, and crossings in the XY projection.
 
-Pure numpy/scipy. Distances between centrelines are the fast, exact measure of
+Pure numpy/scipy (the loops compiled in :mod:`knitcad.kernels`). Distances between centrelines are the fast, exact measure of
 tube gaps (gap = distance - 2 R): candidates come from dense samples, each is
 refined by Newton's method on the two curve parameters to the exact local
 minimum of the distance.
@@ -11,15 +11,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
+from . import kernels
 from .curveset import CurveSet
-from .spline import FloatArray, segment_weights
+from .spline import FloatArray
 
 #: Pairs of segments closer than this along the same yarn (in segments) are
-#: neighbours, not contacts. A stitch has 16 segments of 3-5 mm; four span
-#: well over 2 R even at the largest radius knitcad accepts (W > 8 R).
-MIN_YARN_SEPARATION = 4.0
+#: neighbours, not contacts (see :data:`knitcad.kernels.MIN_YARN_SEPARATION`).
+MIN_YARN_SEPARATION = kernels.MIN_YARN_SEPARATION
 
 
 @dataclass(frozen=True)
@@ -43,36 +42,6 @@ class ClosePairs:
         return self.distance.size
 
 
-def _n_segments(cs: CurveSet) -> np.ndarray:
-    return np.array([p.n_segments for p in cs.pieces])
-
-
-#: Power-basis form of a Catmull-Rom segment: C(t) = sum_k t^k (POWER[k] @ P[0..3]).
-POWER = np.array(
-    [
-        [0.0, 1.0, 0.0, 0.0],
-        [-0.5, 0.0, 0.5, 0.0],
-        [1.0, -2.5, 2.0, -0.5],
-        [-0.5, 1.5, -1.5, 0.5],
-    ]
-)
-
-
-def segment_coefficients(cs: CurveSet, nodes: FloatArray) -> FloatArray:
-    """Power-basis coefficients of every segment: (S, 4, 3) float."""
-    return np.einsum("kj,sjd->skd", POWER, nodes[cs.seg_window])
-
-
-def _derivatives(cs: CurveSet, coef: FloatArray, piece: np.ndarray, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    seg, t = cs.locate(piece, u)
-    a = coef[seg]  # (m, 4, 3)
-    t = t[:, None]
-    c = a[:, 0] + t * (a[:, 1] + t * (a[:, 2] + t * a[:, 3]))
-    d = a[:, 1] + t * (2.0 * a[:, 2] + 3.0 * t * a[:, 3])
-    e = 2.0 * a[:, 2] + 6.0 * t * a[:, 3]
-    return c, d, e
-
-
 def refine_closest(
     cs: CurveSet,
     nodes: FloatArray,
@@ -84,79 +53,28 @@ def refine_closest(
     tol: float = 1e-13,
     bounds: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
-    """Local minima of |C_a(u_a) - C_b(u_b)|, clamped to each piece's range.
+    """Local minima of |C_a(u_a) - C_b(u_b)|, clamped to each piece's range
+    (or to ``bounds`` = (lo_a, hi_a, lo_b, hi_b), each (m,)).
 
     Damped Newton (Levenberg-Marquardt on the 2 x 2 Hessian of half the
     squared distance, shifted to be positive definite), so every step descends
-    and each seed ends at a true local minimum, not a saddle. Returns refined
-    (u_a, u_b).
+    and each seed ends at a true local minimum, not a saddle; projected at the
+    bounds; backtracking where the quadratic model overshoots (the curves are
+    only C1 at segment joints). Returns refined (u_a, u_b), both (m,).
     """
-    ua = np.array(u_a, dtype=float)
-    ub = np.array(u_b, dtype=float)
-    coef = segment_coefficients(cs, nodes)
-    nseg = cs.piece_n_segments
+    piece_a = np.asarray(piece_a, dtype=np.int64)
+    piece_b = np.asarray(piece_b, dtype=np.int64)
+    ua = np.asarray(u_a, dtype=float)
+    ub = np.asarray(u_b, dtype=float)
     if bounds is None:
+        nseg = cs.piece_n_segments
         lo_a = lo_b = np.zeros(ua.size)
         hi_a, hi_b = nseg[piece_a].astype(float), nseg[piece_b].astype(float)
     else:
-        lo_a, hi_a, lo_b, hi_b = bounds
-    active = np.ones(ua.size, dtype=bool)
-    for _ in range(iterations):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        pa, pb = piece_a[idx], piece_b[idx]
-        ca, da, ea = _derivatives(cs, coef, pa, ua[idx])
-        cb, db, eb = _derivatives(cs, coef, pb, ub[idx])
-        r = ca - cb
-        ga = np.einsum("md,md->m", r, da)
-        gb = -np.einsum("md,md->m", r, db)
-        h11 = np.einsum("md,md->m", da, da) + np.einsum("md,md->m", r, ea)
-        h22 = np.einsum("md,md->m", db, db) - np.einsum("md,md->m", r, eb)
-        h12 = -np.einsum("md,md->m", da, db)
-        # Smallest eigenvalue of [[h11, h12], [h12, h22]] and a shift making it >= eps.
-        tr, det = h11 + h22, h11 * h22 - h12 * h12
-        lam_min = 0.5 * tr - np.sqrt(np.maximum(0.25 * tr * tr - det, 0.0))
-        scale = np.einsum("md,md->m", da, da) + np.einsum("md,md->m", db, db)
-        mu = np.maximum(0.0, 1e-3 * scale - lam_min)
-        a11, a22 = h11 + mu, h22 + mu
-        dd = a11 * a22 - h12 * h12
-        sa = -(a22 * ga - h12 * gb) / dd
-        sb = -(a11 * gb - h12 * ga) / dd
-        # Projected Newton: a coordinate on its bound whose step points outward
-        # stays there, and the other takes its own 1-D Newton step.
-        ua_i, ub_i = ua[idx], ub[idx]
-        fix_a = ((ua_i <= lo_a[idx]) & (sa < 0)) | ((ua_i >= hi_a[idx]) & (sa > 0))
-        fix_b = ((ub_i <= lo_b[idx]) & (sb < 0)) | ((ub_i >= hi_b[idx]) & (sb > 0))
-        sa = np.where(fix_a, 0.0, np.where(fix_b, -ga / a11, sa))
-        sb = np.where(fix_b, 0.0, np.where(fix_a, -gb / a22, sb))
-        sa = np.clip(sa, -0.5, 0.5)
-        sb = np.clip(sb, -0.5, 0.5)
-        # Backtracking: the curves are only C1 at segment joints, where Newton's
-        # quadratic model can overshoot; halve the step until the distance drops.
-        f0 = np.einsum("md,md->m", r, r)
-        step = np.ones(idx.size)
-        for _ in range(12):
-            na = np.clip(ua[idx] + step * sa, lo_a[idx], hi_a[idx])
-            nb = np.clip(ub[idx] + step * sb, lo_b[idx], hi_b[idx])
-            pa_new, _, _ = _derivatives(cs, coef, pa, na)
-            pb_new, _, _ = _derivatives(cs, coef, pb, nb)
-            dn = pa_new - pb_new
-            worse = np.einsum("md,md->m", dn, dn) > f0 * (1.0 + 1e-15) + 1e-300
-            if not worse.any():
-                break
-            step = np.where(worse, 0.5 * step, step)
-        na = np.where(worse, ua[idx], na)
-        nb = np.where(worse, ub[idx], nb)
-        moved = np.abs(na - ua[idx]) + np.abs(nb - ub[idx])
-        ua[idx], ub[idx] = na, nb
-        active[idx[moved < tol]] = False
-    return ua, ub
-
-
-def sample_parameters(per_segment: int) -> FloatArray:
-    """Local parameters of the candidate samples in one segment: (q,) float."""
-    return (np.arange(per_segment) + 0.5) / per_segment
+        lo_a, hi_a, lo_b, hi_b = (np.asarray(v, dtype=float) for v in bounds)
+    coef = kernels.coefficients(nodes, cs.seg_window)
+    return kernels.refine_many(coef, cs.piece_seg0, cs.piece_n_segments, piece_a, ua, piece_b, ub,
+                               lo_a, hi_a, lo_b, hi_b, iterations, tol)
 
 
 def find_close_pairs(
@@ -170,62 +88,21 @@ def find_close_pairs(
 
     Pairs of segments of different yarns, or of one yarn at least
     :data:`MIN_YARN_SEPARATION` segments apart, are candidates when two of
-    their samples are within ``radius + h`` (``h`` the largest sample spacing,
-    so no minimum below ``radius`` is missed); each candidate's best sample
-    pair is refined by Newton's method and duplicates (several seeds reaching
-    one minimum) are dropped.
+    their ``per_segment`` samples are within ``radius + h`` (``h`` the largest
+    sample spacing, so no minimum below ``radius`` is missed; segment pairs
+    whose Bezier-hull boxes are farther apart are skipped first); each
+    candidate's best sample pair is refined by Newton's method
+    (:func:`refine_closest`) and duplicates (several seeds reaching one
+    minimum) are dropped. ``require_active``: only pairs with an active piece.
     """
-    t = sample_parameters(per_segment)
-    w = segment_weights(t, 0)
-    win = nodes[cs.seg_window]  # (S, 4, 3)
-    pts = np.einsum("qj,sjd->sqd", w, win).reshape(-1, 3)
-    # Largest gap between consecutive samples bounds the miss distance.
-    seg_pts = pts.reshape(-1, per_segment, 3)
-    spacing = np.linalg.norm(np.diff(seg_pts, axis=1), axis=2).max() if per_segment > 1 else 0.0
-    ends = np.linalg.norm(win[:, 2] - win[:, 1], axis=1).max() / per_segment
-    h = max(spacing, ends)
-    tree = cKDTree(pts)
-    pairs = tree.query_pairs(radius + h, output_type="ndarray")
-    empty = ClosePairs(*(np.zeros(0, dtype=np.int64),) * 1, np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
-    if pairs.size == 0:
-        return empty
-    sa, sb = pairs[:, 0] // per_segment, pairs[:, 1] // per_segment
-    keep = (cs.seg_course[sa] != cs.seg_course[sb]) | (
-        np.abs(cs.seg_pos[sa] - cs.seg_pos[sb]) >= MIN_YARN_SEPARATION
+    coef = kernels.coefficients(nodes, cs.seg_window)
+    pa, ua, pb, ub, dist = kernels.close_pairs(
+        coef, cs.seg_window, cs.seg_piece, cs.seg_local, cs.seg_course, cs.seg_pos, cs.seg_active,
+        cs.piece_seg0, cs.piece_n_segments, float(radius), int(per_segment), bool(require_active),
     )
-    if require_active:
-        keep &= cs.seg_active[sa] | cs.seg_active[sb]
-    pairs, sa, sb = pairs[keep], sa[keep], sb[keep]
-    if pairs.size == 0:
-        return empty
-    d = np.linalg.norm(pts[pairs[:, 0]] - pts[pairs[:, 1]], axis=1)
-    key = np.minimum(sa, sb) * cs.n_segments + np.maximum(sa, sb)
-    order = np.lexsort((d, key))
-    first = np.ones(order.size, dtype=bool)
-    first[1:] = key[order[1:]] != key[order[:-1]]
-    best = order[first]
-    ia, ib = pairs[best, 0], pairs[best, 1]
-    ga, gb = ia // per_segment, ib // per_segment
-    pa, pb = cs.seg_piece[ga], cs.seg_piece[gb]
-    ua = cs.seg_local[ga] + t[ia % per_segment]
-    ub = cs.seg_local[gb] + t[ib % per_segment]
-    ua, ub = refine_closest(cs, nodes, pa, ua, pb, ub)
-    ca, seg_a, _ = cs.evaluate(nodes, pa, ua, 0)
-    cb, seg_b, _ = cs.evaluate(nodes, pb, ub, 0)
-    dist = np.linalg.norm(ca - cb, axis=1)
-    # Drop what converged onto the yarn itself, and duplicates.
-    ok = (cs.seg_course[seg_a] != cs.seg_course[seg_b]) | (
-        np.abs(cs.seg_pos[seg_a] - cs.seg_pos[seg_b]) >= MIN_YARN_SEPARATION - 1.0
-    )
-    ok &= dist < radius
-    lo, hi = np.minimum(seg_a, seg_b), np.maximum(seg_a, seg_b)
-    k2 = lo * cs.n_segments + hi
-    idx = np.flatnonzero(ok)
-    if idx.size == 0:
-        return empty
-    _, uniq = np.unique(k2[idx], return_index=True)
-    idx = idx[np.sort(uniq)]
-    return ClosePairs(pa[idx], ua[idx], pb[idx], ub[idx], ca[idx], cb[idx], dist[idx])
+    ca, _, _ = cs.evaluate(nodes, pa, ua, 0)
+    cb, _, _ = cs.evaluate(nodes, pb, ub, 0)
+    return ClosePairs(pa, ua, pb, ub, ca, cb, dist)
 
 
 @dataclass(frozen=True)

@@ -25,12 +25,11 @@ from .curveset import CurveSet, LengthGroup, Piece
 from .energy import (
     DEFAULT_WEIGHTS,
     Contact,
-    ContactState,
     EnergyTerms,
     EnergyWeights,
     contact_distances,
     group_lengths,
-    total_energy,
+    energy_function,
 )
 from .fabric import APEX, NECK_LEFT, NECK_RIGHT, NODES_PER_STITCH, SINKER, Fabric
 from .optimize import minimize_energy
@@ -168,13 +167,8 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, toler
     p = fabric.params
     R, D, ell = p.yarn_radius, p.contact_distance, p.course_spacing
     cs = prob.curveset
-
-    state = ContactState()
-
-    def fun(x: FloatArray):
-        return total_energy(x, cs, prob.contacts, R, D, ell, weights, state=state)
-
-    _, _, e0 = total_energy(prob.x0, cs, prob.contacts, R, D, ell, weights, with_terms=True)
+    fun = energy_function(cs, prob.contacts, R, D, ell, weights)
+    _, _, e0 = fun(prob.x0, True)
     last = [float("inf")]
 
     def settled(x: FloatArray, f: float) -> str | None:
@@ -207,7 +201,7 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, toler
         more = minimize_energy(fun, res.x, stop=settled, check_every=10, **RELAX_OPTIONS)
         res = type(res)(x=more.x, fun=more.fun, nit=res.nit + more.nit, nfev=res.nfev + more.nfev,
                         success=more.success, message=more.message, restarts=res.restarts + more.restarts)
-    _, _, e1 = total_energy(res.x, cs, prob.contacts, R, D, ell, weights, with_terms=True)
+    _, _, e1 = fun(res.x, True)
     nodes = cs.nodes(res.x)
     polys, s = [], 0
     for n in prob.n_nodes:

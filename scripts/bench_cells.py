@@ -2,7 +2,9 @@
 """Benchmark: optimize all eight cells from scratch (no cache).
 
 Prints, per cell, iterations, energy evaluations, final energies and time, and
-the median wall time of all eight over several runs.
+the median wall time of all eight over several runs. The compiled kernels
+(:mod:`knitcad.kernels`) are loaded -- compiled, the first time after an
+install -- before the timed runs, and that time is printed on its own.
 
     python scripts/bench_cells.py [--runs 3] [--workers 1] [--yarn-radius R] ...
 """
@@ -13,6 +15,7 @@ import argparse
 import statistics
 import time
 
+from knitcad.kernels import warm_up
 from knitcad.optimize import optimize_cells
 from knitcad.params import FabricParams
 
@@ -26,6 +29,9 @@ def main() -> int:
     ap.add_argument("--yarn-radius", type=float, default=0.75)
     a = ap.parse_args()
     p = FabricParams(wale_spacing=a.wale_spacing, course_spacing=a.course_spacing, yarn_radius=a.yarn_radius)
+    t0 = time.perf_counter()
+    warm = warm_up()
+    print(f"kernels ready in {time.perf_counter() - t0:.2f} s ({warm})")
     times = []
     results = None
     for _ in range(a.runs):

@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import check_grad
 
 from knitcad.cells import ALL_CONTEXTS, cell_map
-from knitcad.energy import ContactState, EnergyWeights, total_energy
+from knitcad.energy import EnergyWeights, total_energy
 from knitcad.fabric import assemble, initial_cells
 from knitcad.optimize import cell_curveset, designed_contacts
 from knitcad.params import FabricParams
@@ -65,18 +65,3 @@ def test_fabric_gradients(term):
     assert np.linalg.norm(total_energy(x, *args)[1]) > 0.0
     rel = _rel_check(lambda y: total_energy(y, *args)[0], lambda y: total_energy(y, *args)[1], x)
     assert rel < REL_TOL, f"{term} gradient relative error {rel:.2e}"
-
-
-def test_warm_start_does_not_change_the_energy():
-    ctx = ALL_CONTEXTS[5]
-    cmap = cell_map(ctx, PARAMS)
-    cs = cell_curveset(cmap)
-    contacts = designed_contacts(cs, cs.nodes(cmap.x0))
-    args = (cs, contacts, PARAMS.yarn_radius, PARAMS.contact_distance, PARAMS.course_spacing)
-    x = cmap.x0 + 0.02
-    state = ContactState()
-    total_energy(cmap.x0, *args, state=state)
-    f_warm, g_warm = total_energy(x, *args, state=state)
-    f_cold, g_cold = total_energy(x, *args)
-    np.testing.assert_allclose(f_warm, f_cold, rtol=1e-9)
-    np.testing.assert_allclose(g_warm, g_cold, rtol=1e-6, atol=1e-6 * np.abs(g_cold).max())
