@@ -130,6 +130,12 @@ class Tolerances:
         the smaller piece's volume.
     roundtrip_volume:
         Relative volume change allowed when a solid is written and read back.
+    tube_surface:
+        Largest deviation of the cubic NURBS tube surface from the exact tube
+        (the circle swept with the rotation-minimizing frame), as a fraction
+        of R (1e-5 R: 0.15 % of the default contact gap; the tube's volume
+        then matches pi R^2 L to about 1e-7). Each tenfold tightening costs
+        about 1.8 times the spans, and so the file size.
     """
 
     interpenetration: float = 1e-3
@@ -140,6 +146,7 @@ class Tolerances:
     solid_area: float = 2e-3
     common_volume: float = 1e-6
     roundtrip_volume: float = 1e-6
+    tube_surface: float = 1e-5
 
 
 DEFAULT_TOLERANCES = Tolerances()

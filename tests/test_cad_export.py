@@ -8,9 +8,11 @@ import pytest
 
 from knitcad.cad import (
     YarnSolid,
+    cubic_solids,
     export_iges,
     export_step,
     iges_entity_counts,
+    iges_spline_degrees,
     read_iges,
     read_step,
     sweep_fabric,
@@ -57,12 +59,21 @@ def test_iges_round_trip(solids: list[YarnSolid], tmp_path: Path) -> None:
     assert counts.get(186) == len(solids)  # one MSBO solid per course
     assert counts.get(514) == len(solids)  # one closed shell each
     assert counts.get(128, 0) >= 32 * len(solids)  # tube walls as rational B-spline surfaces
+    # Every NURBS entity is cubic: curves (126) of degree 3, surfaces (128) 3 x 3.
+    degrees = iges_spline_degrees(out)
+    assert set(degrees) == {(126, 3), (128, 3, 3)}, degrees
+    assert degrees[(128, 3, 3)] == counts[128]
     back = read_iges(out)
     assert len(back) == len(solids)
-    for shape, s in zip(back, solids):
+    # The file holds the cubic form of the solids: compare with that, and
+    # that with the checked (pipe) solids.
+    cubic = cubic_solids(solids)
+    for shape, s, c in zip(back, solids, cubic):
         assert _occ.is_valid(shape)
         assert _occ.free_edge_count(shape) == 0
-        assert _occ.volume(shape) == pytest.approx(s.volume, rel=TOL.roundtrip_volume)
+        assert _occ.volume(shape) == pytest.approx(c.volume, rel=TOL.roundtrip_volume)
+        # Two approximations of one tube (pipe ~3e-7, cubic ~1e-6 of pi R^2 L).
+        assert c.volume == pytest.approx(s.volume, rel=1e-5)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fabric.igs"]
 
 

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from knitcad.cad import SweepError, YarnSolid, sweep_fabric, sweep_piece, sweep_yarn
+from knitcad.cad import SweepError, SweepMethod, YarnSolid, sweep_fabric, sweep_piece, sweep_yarn
 from knitcad.cad import _occ
 from knitcad.centreline import YarnPath
 from knitcad.params import Tolerances
@@ -98,8 +98,7 @@ def test_wavy_course_is_valid_closed_and_capped(wavy_solid: YarnSolid) -> None:
     for cap in caps:
         # A planar disk of radius R; 1e-9 relative is integration noise.
         assert _occ.area(cap) == pytest.approx(math.pi * R * R, rel=1e-9)
-    # One swept face per Bezier segment plus the two caps: the wire really
-    # had one edge per segment.
+    # One tube face per Bezier segment plus the two caps.
     assert len(_occ.faces(s.shape)) == wavy_course().n_segments + 2
 
 
@@ -201,3 +200,29 @@ def test_sweep_fabric_in_worker_processes() -> None:
     solids = sweep_fabric(paths, R, check_self_interference=False, workers=2)
     assert [s.name for s in solids] == ["course_00", "course_01"]
     assert all(abs(s.volume_error) < 1e-5 and _occ.is_valid(s.shape) for s in solids)
+
+
+@pytest.mark.parametrize("method", list(SweepMethod))
+def test_both_sweep_methods_give_the_same_tube(method: SweepMethod, wavy_solid: YarnSolid) -> None:
+    # The default (cubic NURBS, rotation-minimizing frame) and OpenCascade's
+    # corrected-Frenet pipe are two approximations of one exact tube, each
+    # within ~1e-6 of pi R^2 L here; their volumes must agree to 2e-6.
+    s = sweep_yarn(wavy_course(), R, method=method)
+    assert _occ.is_valid(s.shape) and _occ.free_edge_count(s.shape) == 0
+    assert s.volume == pytest.approx(wavy_solid.volume, rel=2e-6)
+    assert abs(s.volume_error) < 2e-6
+    # The NURBS faces are cubic in both directions; the pipe's are not.
+    from OCP.BRep import BRep_Tool
+    from OCP.GeomConvert import GeomConvert
+
+    degrees = set()
+    for face in _occ.faces(s.shape):
+        surface = BRep_Tool.Surface_s(face)
+        if surface.DynamicType().Name() == "Geom_Plane":
+            continue
+        b = GeomConvert.SurfaceToBSplineSurface_s(surface)
+        degrees.add((b.UDegree(), b.VDegree()))
+    if method is SweepMethod.NURBS:
+        assert degrees == {(3, 3)}
+    else:
+        assert max(max(d) for d in degrees) > 3

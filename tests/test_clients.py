@@ -91,8 +91,12 @@ def test_gmsh_imports_and_meshes_step_and_iges(files: tuple[list[YarnSolid], Pat
         assert r["volumes"] == len(solids), f"{path.name}: one volume per course"
         for k, s in enumerate(solids):
             # gmsh measures the same OCC B-rep, but with GProp's default
-            # (coarse) integration: 1.7e-6 relative off was seen; 1e-5 bound.
-            assert r["cad_volume"][k] == pytest.approx(s.volume, rel=1e-5)
+            # fixed-order integration: on the pipe faces (STEP) 1.7e-6
+            # relative off was seen, 1e-5 bound; on the cubic NURBS faces
+            # (IGES) about 2e-3 off (knitcad integrates adaptively to 1e-7),
+            # 5e-3 bound.
+            rel = 1e-5 if path == step else 5e-3
+            assert r["cad_volume"][k] == pytest.approx(s.volume, rel=rel)
             assert r["tets"][k] > 1000
             # Linear tets inscribed in the curved wall with ~16 facets per
             # circle lose about 1 - sin(2pi/16)/(2pi/16) = 2.6 % of the
@@ -142,5 +146,7 @@ def test_freecad_reads_step_and_iges(files: tuple[list[YarnSolid], Path, Path], 
         assert all(r["valid"])
         assert r["errors"] == []
         for v, s in zip(r["volumes"], solids):
-            # FreeCAD's Volume uses the default (coarser) GProp accuracy.
-            assert v == pytest.approx(s.volume, rel=1e-3)
+            # FreeCAD's Volume uses GProp's default fixed-order rule: coarse
+            # on the pipe faces, about 2e-3 off on the cubic IGES faces
+            # (see the gmsh test).
+            assert v == pytest.approx(s.volume, rel=1e-3 if path == step else 5e-3)

@@ -8,21 +8,31 @@ area), interference reports and files.
 
 from __future__ import annotations
 
-from .export import course_colors, export_iges, export_step, iges_entity_counts, read_iges, read_step
+from .export import (
+    course_colors,
+    export_iges,
+    export_step,
+    iges_entity_counts,
+    iges_spline_degrees,
+    read_iges,
+    read_step,
+)
 from .interference import (
     InterferenceReport,
     PairResult,
     centreline_distance,
     check_interference,
 )
-from .solids import SweepError, YarnSolid, sweep_fabric, sweep_piece, sweep_yarn
+from .solids import SweepError, SweepMethod, YarnSolid, cubic_solids, sweep_fabric, sweep_piece, sweep_yarn
 
 __all__ = [
     "SweepError",
+    "SweepMethod",
     "YarnSolid",
     "sweep_yarn",
     "sweep_piece",
     "sweep_fabric",
+    "cubic_solids",
     "InterferenceReport",
     "PairResult",
     "centreline_distance",
@@ -33,6 +43,7 @@ __all__ = [
     "read_step",
     "read_iges",
     "iges_entity_counts",
+    "iges_spline_degrees",
 ]
 
 

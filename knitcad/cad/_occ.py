@@ -1,7 +1,8 @@
 """Thin, checked wrappers around the OpenCascade (OCP) calls the CAD stage uses.
 
 Everything here takes and returns plain OCP objects (``TopoDS_Shape`` and
-friends) or numpy arrays; no knitcad data types. Kernel failures surface as
+friends), numpy arrays, or the core's frozen geometry values
+(:class:`~knitcad.tube.Tube`). Kernel failures surface as
 :class:`~knitcad.errors.CadError` (or whatever the caller re-raises them as);
 nothing returns a half-built shape silently.
 """
@@ -20,28 +21,41 @@ from OCP.Bnd import Bnd_Box
 from OCP.BRepAdaptor import BRepAdaptor_Surface
 from OCP.BRepAlgoAPI import BRepAlgoAPI_Common
 from OCP.BRepBndLib import BRepBndLib
-from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire
+from OCP.BRepBuilderAPI import (
+    BRepBuilderAPI_MakeEdge,
+    BRepBuilderAPI_MakeFace,
+    BRepBuilderAPI_MakeSolid,
+    BRepBuilderAPI_MakeWire,
+    BRepBuilderAPI_Sewing,
+)
+from OCP.BRepLib import BRepLib
 from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepOffsetAPI import BRepOffsetAPI_MakePipeShell
-from OCP.Geom import Geom_BezierCurve
+from OCP.Geom import Geom_BezierCurve, Geom_BSplineSurface
 from OCP.GeomAbs import GeomAbs_Plane
 from OCP.Message import Message, Message_Gravity
-from OCP.gp import gp_Ax2, gp_Circ, gp_Dir, gp_Pnt
+from OCP.gp import gp_Ax2, gp_Circ, gp_Dir, gp_Pln, gp_Pnt
 from OCP.GProp import GProp_GProps
 from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
 from OCP.Standard import Standard_Failure
-from OCP.TColgp import TColgp_Array1OfPnt
-from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_SOLID
+from OCP.TColgp import TColgp_Array1OfPnt, TColgp_Array2OfPnt
+from OCP.TColStd import TColStd_Array1OfInteger, TColStd_Array1OfReal, TColStd_Array2OfReal
+from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_SHELL, TopAbs_SOLID
 from OCP.TopExp import TopExp_Explorer
 from OCP.TopoDS import TopoDS, TopoDS_Face, TopoDS_Shape, TopoDS_Solid, TopoDS_Wire
+from OCP.TopTools import TopTools_ListOfShape
 
 from ..errors import CadError
+from ..tube import CIRCLE_KNOTS, CIRCLE_MULTS, CIRCLE_WEIGHTS, Tube, TubePatch
 
 FloatArray = NDArray[np.float64]
 
-#: Relative/absolute accuracy asked of BRepGProp's adaptive Gauss integration.
-GPROP_EPS = 1e-7
+#: Relative accuracy asked of BRepGProp's adaptive Gauss integration. On the
+#: pipe faces 1e-6 and 1e-7 agree to 3e-8; on the cubic NURBS faces 1e-6 is
+#: 5e-7 off the converged value (1e-7 takes twice as long), and GProp's
+#: default fixed-order rule (what gmsh and FreeCAD use) 2e-3 off.
+GPROP_EPS = 1e-6
 
 __all__ = [
     "GPROP_EPS",
@@ -139,6 +153,87 @@ def pipe_solid(spine: TopoDS_Wire, profile: TopoDS_Wire) -> tuple[TopoDS_Shape |
     return shape, ""
 
 
+def _knots(values, mults) -> tuple[TColStd_Array1OfReal, TColStd_Array1OfInteger]:
+    k = TColStd_Array1OfReal(1, len(values))
+    m = TColStd_Array1OfInteger(1, len(values))
+    for i, (a, b) in enumerate(zip(values, mults)):
+        k.SetValue(i + 1, float(a))
+        m.SetValue(i + 1, int(b))
+    return k, m
+
+
+def _tube_surface(patch: TubePatch) -> Geom_BSplineSurface:
+    """The patch as a degree 3 x 3 Geom_BSplineSurface."""
+    poles = patch.poles
+    nu, nv = poles.shape[0], poles.shape[1]
+    P = TColgp_Array2OfPnt(1, nu, 1, nv)
+    W = TColStd_Array2OfReal(1, nu, 1, nv)
+    for i in range(nu):
+        w = float(CIRCLE_WEIGHTS[i])
+        for j, (x, y, z) in enumerate(poles[i].tolist()):
+            P.SetValue(i + 1, j + 1, gp_Pnt(x, y, z))
+            W.SetValue(i + 1, j + 1, w)
+    uk, um = _knots(CIRCLE_KNOTS, CIRCLE_MULTS)
+    vk, vm = _knots(patch.v_knots, patch.v_mults)
+    return Geom_BSplineSurface(P, W, uk, vk, um, vm, 3, 3)
+
+
+def _cap(surface: Geom_BSplineSurface, v: float, centre: FloatArray, outward: FloatArray) -> TopoDS_Face:
+    """Planar disk bounded by the tube's end circle (the v-iso of its patch)."""
+    edge = BRepBuilderAPI_MakeEdge(surface.VIso(v))
+    if not edge.IsDone():
+        raise CadError("cannot build an end circle edge")
+    wire = BRepBuilderAPI_MakeWire(edge.Edge())
+    if not wire.IsDone():
+        raise CadError("cannot build an end circle wire")
+    plane = gp_Pln(_pnt(centre), gp_Dir(*(float(c) for c in outward)))
+    face = BRepBuilderAPI_MakeFace(plane, wire.Wire(), True)
+    if not face.IsDone():
+        raise CadError(f"cannot build an end cap ({face.Error()})")
+    return face.Face()
+
+
+#: Sewing tolerance of the tube patches: adjacent patches share their boundary
+#: circle to round-off, so anything far above 1e-12 mm and far below the
+#: contact gap works.
+SEWING_TOLERANCE = 1e-6
+
+
+def nurbs_tube_solid(tube: Tube) -> tuple[TopoDS_Shape | None, str]:
+    """Faces of the tube's degree-3 patches (one per segment) and two planar caps, sewn into a
+    closed shell and made a solid (outward oriented).
+
+    Returns ``(shape, "")`` or ``(None, stage)`` with stage 'sweep' (faces or
+    sewing failed) or 'solid' (no closed shell / solid).
+    """
+    try:
+        sewing = BRepBuilderAPI_Sewing(SEWING_TOLERANCE)
+        surfaces = [_tube_surface(p) for p in tube.patches]
+        for surface in surfaces:
+            face = BRepBuilderAPI_MakeFace(surface, 1e-7)
+            if not face.IsDone():
+                return None, "sweep"
+            sewing.Add(face.Face())
+        sewing.Add(_cap(surfaces[0], 0.0, tube.start, -tube.start_tangent))
+        sewing.Add(_cap(surfaces[-1], 1.0, tube.end, tube.end_tangent))
+        sewing.Perform()
+        sewn = sewing.SewedShape()
+    except (Standard_Failure, CadError):
+        return None, "sweep"
+    shells = _explore(sewn, TopAbs_SHELL)
+    if len(shells) != 1:
+        return None, "solid"
+    try:
+        maker = BRepBuilderAPI_MakeSolid(TopoDS.Shell_s(shells[0]))
+        if not maker.IsDone():
+            return None, "solid"
+        solid = maker.Solid()
+        BRepLib.OrientClosedSolid_s(solid)
+    except Standard_Failure:
+        return None, "solid"
+    return solid, ""
+
+
 def volume(shape: TopoDS_Shape, eps: float = GPROP_EPS) -> float:
     """Precise volume by adaptive integration (not cadquery's ``Volume()``)."""
     props = GProp_GProps()
@@ -176,6 +271,8 @@ def self_interference_faults(shape: TopoDS_Shape) -> bool:
     analyzer.SetShape1(shape)
     analyzer.SelfInterMode = True
     analyzer.StopOnFirstFaulty = True
+    # OCCT's own threads: ~1.5x on two cores, with no process to spawn.
+    analyzer.SetRunParallel(True)
     try:
         analyzer.Perform()
     except Standard_Failure:
@@ -215,6 +312,12 @@ def bounding_box(shape: TopoDS_Shape) -> FloatArray:
     return np.array([[xmin, ymin, zmin], [xmax, ymax, zmax]])
 
 
+def _shape_list(shape: TopoDS_Shape) -> TopTools_ListOfShape:
+    out = TopTools_ListOfShape()
+    out.Append(shape)
+    return out
+
+
 def common_volume(a: TopoDS_Shape, b: TopoDS_Shape) -> float:
     """Volume of the boolean common of two solids; :class:`CadError` on failure.
 
@@ -223,7 +326,11 @@ def common_volume(a: TopoDS_Shape, b: TopoDS_Shape) -> float:
     non-empty result must also be valid and of non-negative volume.
     """
     try:
-        op = BRepAlgoAPI_Common(a, b)
+        op = BRepAlgoAPI_Common()
+        op.SetArguments(_shape_list(a))
+        op.SetTools(_shape_list(b))
+        op.SetRunParallel(True)
+        op.Build()
     except Standard_Failure as exc:
         raise CadError(f"BRepAlgoAPI_Common raised: {exc}") from exc
     if not op.IsDone():

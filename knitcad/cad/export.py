@@ -60,7 +60,7 @@ from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool, XCAFDoc_ShapeTo
 
 from ..errors import CadError
 from . import _occ
-from .solids import YarnSolid
+from .solids import YarnSolid, cubic_solids
 
 __all__ = [
     "course_colors",
@@ -69,6 +69,7 @@ __all__ = [
     "read_step",
     "read_iges",
     "iges_entity_counts",
+    "iges_spline_degrees",
 ]
 
 RGB = tuple[float, float, float]
@@ -167,14 +168,18 @@ def export_step(
     return _atomic_write(path, ".step", write)
 
 
-def export_iges(solids: Sequence[YarnSolid], path: str | os.PathLike[str]) -> Path:
+def export_iges(solids: Sequence[YarnSolid], path: str | os.PathLike[str], *, cubic: bool = True) -> Path:
     """Write the solids to an IGES 5.3 file in solids (MSBO) mode, millimetres.
 
-    Returns the path written; raises :class:`CadError` on failure. IGES carries
-    no names or colours from here (use STEP for those); the solids come out in
-    the order given.
+    With ``cubic`` (default) the yarns are written as degree-3 NURBS
+    (:func:`~knitcad.cad.solids.cubic_solids`: every 126 curve of degree 3,
+    every 128 surface 3 x 3); otherwise as given. Returns the path written;
+    raises :class:`CadError` on failure. IGES carries no names or colours
+    from here (use STEP for those); the solids come out in the order given.
     """
     _check_solids(solids)
+    if cubic:
+        solids = cubic_solids(solids)
 
     def write(tmp: str) -> None:
         with _occ.quiet_kernel():
@@ -315,4 +320,36 @@ def iges_entity_counts(path: str | os.PathLike[str]) -> dict[int, int]:
                 if d_line % 2 == 0:
                     counts[int(line[0:8])] += 1
                 d_line += 1
+    return dict(sorted(counts.items()))
+
+
+def iges_spline_degrees(path: str | os.PathLike[str]) -> dict[tuple[int, ...], int]:
+    """Degrees of the rational B-spline entities of an IGES file.
+
+    Keys ``(126, degree)`` for curves and ``(128, u_degree, v_degree)`` for
+    surfaces, values the number of entities; read from each entity's
+    parameter data (126: ``126,K,M,...``; 128: ``128,K1,K2,M1,M2,...``, M the
+    degrees). E.g. ``{(126, 3): 516, (128, 3, 3): 256}``.
+    """
+    entities: list[int] = []
+    params: dict[int, list[str]] = {}
+    with open(path, "rb") as fh:
+        d_line = 0
+        for line in fh:
+            kind = line[72:73]
+            if kind == b"D":
+                if d_line % 2 == 0:
+                    entities.append(int(line[0:8]))
+                d_line += 1
+            elif kind == b"P":
+                params.setdefault(int(line[64:72]), []).append(line[:64].decode("ascii", "replace"))
+    counts: Counter[tuple[int, ...]] = Counter()
+    for k, typ in enumerate(entities):
+        if typ not in (126, 128):
+            continue
+        fields = "".join(params.get(2 * k + 1, [])).replace(";", ",").split(",")
+        if typ == 126:
+            counts[(126, int(fields[2]))] += 1
+        else:
+            counts[(128, int(fields[3]), int(fields[4]))] += 1
     return dict(sorted(counts.items()))

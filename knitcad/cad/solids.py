@@ -2,10 +2,21 @@
 
 The centreline is handed over exactly: every cubic Bezier segment of the
 Catmull-Rom chain becomes one degree-3 Bezier edge (4 poles), and a circle of
-radius ``R`` in the plane normal to the start tangent is swept along the wire
-with ``BRepOffsetAPI_MakePipeShell`` in corrected-Frenet mode, then closed with
-planar end disks by ``MakeSolid``. Each solid is then held to the checks below;
-any failure raises :class:`SweepError` naming the course and the stage:
+radius ``R`` is swept along it, in one of two ways (:class:`SweepMethod`):
+
+* ``PIPE_SHELL`` (default): ``BRepOffsetAPI_MakePipeShell`` along the wire
+  in corrected-Frenet mode (never plain Frenet, which pinches the tube at
+  inflections), capped by ``MakeSolid``. Its faces are degree 6 x 5-11.
+* ``NURBS``: the circle swept with the rotation-minimizing frame (the frame
+  corrected Frenet approximates), built directly as one degree-3 x 3
+  rational B-spline face per Bezier segment (:mod:`knitcad.tube`, within
+  ``Tolerances.tube_surface`` of the exact tube), sewn with two planar end
+  disks into a solid. What the IGES file carries (:func:`cubic_solids`):
+  cubic surfaces are what IGES consumers expect. Not the default because
+  OpenCascade's booleans run 2-4 times slower on these faces.
+
+Each solid is then held to the checks below; any failure raises
+:class:`SweepError` naming the course and the stage:
 
 ========================  =====================================================
 stage                     check
@@ -34,6 +45,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from enum import Enum
 
 import numpy as np
 from OCP.TopoDS import TopoDS_Shape
@@ -42,9 +54,11 @@ from ..centreline import YarnPath
 from ..errors import CadError
 from ..params import DEFAULT_TOLERANCES, Tolerances
 from ..spline import FloatArray, bernstein, gauss_points
+from ..tube import tube_patches
 from . import _occ
 
 __all__ = [
+    "SweepMethod",
     "SweepError",
     "YarnSolid",
     "ProgressCallback",
@@ -53,6 +67,7 @@ __all__ = [
     "sweep_piece",
     "sweep_yarn",
     "sweep_fabric",
+    "cubic_solids",
 ]
 
 #: ``progress(stage, k, n)``: stage name, items done so far, items in total.
@@ -68,6 +83,13 @@ SWEEP_STAGES = (
     "volume",
     "area",
 )
+
+
+class SweepMethod(Enum):
+    """How the circle is swept along the centreline (see the module notes)."""
+
+    NURBS = "nurbs"
+    PIPE_SHELL = "pipe-shell"
 
 
 class SweepError(CadError):
@@ -123,6 +145,8 @@ class YarnSolid:
     expected_volume: float
     expected_area: float
     radius: float
+    bezier: FloatArray | None = field(default=None, repr=False, compare=False)
+    method: str = "pipe-shell"
 
     def __reduce__(self):
         """Pickle support: the OCP shape travels as BinTools bytes (exact)."""
@@ -138,6 +162,8 @@ class YarnSolid:
                 self.expected_volume,
                 self.expected_area,
                 self.radius,
+                self.bezier,
+                self.method,
             ),
         )
 
@@ -162,12 +188,14 @@ def _rebuild_yarn_solid(
     expected_volume: float,
     expected_area: float,
     radius: float,
+    bezier: FloatArray | None = None,
+    method: str = "pipe-shell",
 ) -> YarnSolid:
     shape = _occ.shape_from_bytes(data)
     found = _occ.solids(shape)
     return YarnSolid(
         name, course, found[0] if len(found) == 1 else shape, volume, area,
-        centreline_length, expected_volume, expected_area, radius,
+        centreline_length, expected_volume, expected_area, radius, bezier, method,
     )
 
 
@@ -211,6 +239,7 @@ def sweep_piece(
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     check_curvature: bool = True,
     check_self_interference: bool = True,
+    method: SweepMethod = SweepMethod.PIPE_SHELL,
 ) -> YarnSolid:
     """Sweep a circle of ``radius`` along Bezier segments (m, 4, 3) and check it.
 
@@ -245,9 +274,21 @@ def sweep_piece(
     except CadError as exc:
         raise SweepError(name, "wire", str(exc)) from exc
 
-    shape, failed = _occ.pipe_solid(spine, profile)
-    if shape is None:
+    method = SweepMethod(method)
+    if method is SweepMethod.NURBS:
+        tube = tube_patches(bez, radius, tolerances.tube_surface * radius)
+        if tube.frame_error > tolerances.tube_surface * radius:
+            raise SweepError(
+                name, "sweep",
+                f"the cubic tube misses the exact tube by {tube.frame_error:.3g} mm even at the finest "
+                f"subdivision (allowed {tolerances.tube_surface:g} R); does the path bend tighter than R?",
+            )
+        shape, failed = _occ.nurbs_tube_solid(tube)
+        what = "tube faces not sewn" if failed == "sweep" else "sewn tube is not one closed solid"
+    else:
+        shape, failed = _occ.pipe_solid(spine, profile)
         what = "MakePipeShell not done" if failed == "sweep" else "MakePipeShell::MakeSolid not done"
+    if shape is None:
         raise SweepError(name, failed, f"{what} (does the path bend tighter than R = {radius:g}?)")
     found = _occ.solids(shape)
     if len(found) != 1:
@@ -295,7 +336,29 @@ def sweep_piece(
         expected_volume=v_exp,
         expected_area=a_exp,
         radius=float(radius),
+        bezier=bez,
+        method=method.value,
     )
+
+
+def cubic_solids(solids: Sequence[YarnSolid], tolerances: Tolerances = DEFAULT_TOLERANCES) -> list[YarnSolid]:
+    """The same yarns as degree-3 NURBS solids (:attr:`SweepMethod.NURBS`),
+    for IGES: each rebuilt from its centreline and held to the same checks
+    but self-interference (the tube is the one already checked; its faces
+    differ from the pipe's by at most ``Tolerances.tube_surface`` R plus the
+    pipe's own approximation). Solids that are NURBS already pass through."""
+    out = []
+    for s in solids:
+        if s.method == SweepMethod.NURBS.value:
+            out.append(s)
+            continue
+        if s.bezier is None:
+            raise SweepError(s.name, "wire", "the solid carries no centreline to rebuild it as cubic NURBS")
+        out.append(sweep_piece(
+            s.bezier, s.radius, s.name, s.course, length=s.centreline_length, tolerances=tolerances,
+            check_curvature=False, check_self_interference=False, method=SweepMethod.NURBS,
+        ))
+    return out
 
 
 def sweep_yarn(
@@ -305,6 +368,7 @@ def sweep_yarn(
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     check_curvature: bool = True,
     check_self_interference: bool = True,
+    method: SweepMethod = SweepMethod.PIPE_SHELL,
 ) -> YarnSolid:
     """Sweep one course into a capped, checked solid named ``path.name``.
 
@@ -320,13 +384,15 @@ def sweep_yarn(
         tolerances=tolerances,
         check_curvature=check_curvature,
         check_self_interference=check_self_interference,
+        method=method,
     )
 
 
-def _sweep_yarn_task(args: tuple[YarnPath, float, Tolerances, bool, bool]) -> YarnSolid:
-    path, radius, tolerances, check_si, check_curv = args
+def _sweep_yarn_task(args: tuple[YarnPath, float, Tolerances, bool, bool, SweepMethod]) -> YarnSolid:
+    path, radius, tolerances, check_si, check_curv, method = args
     return sweep_yarn(
-        path, radius, tolerances=tolerances, check_self_interference=check_si, check_curvature=check_curv
+        path, radius, tolerances=tolerances, check_self_interference=check_si, check_curvature=check_curv,
+        method=method,
     )
 
 
@@ -339,11 +405,12 @@ def sweep_fabric(
     check_self_interference: bool = True,
     check_curvature: bool = True,
     workers: int = 1,
+    method: SweepMethod = SweepMethod.PIPE_SHELL,
 ) -> list[YarnSolid]:
     """Sweep every course, in order; ``progress('sweep', k, n)`` after each.
 
-    The sweep itself is fast (~0.1 s for 64 segments); the self-interference
-    check dominates (~20 ms per segment). ``workers > 1`` sweeps courses in
+    The sweep itself takes ~0.1-0.5 s for 64 segments; the self-interference
+    check dominates (~10-20 ms per segment). ``workers > 1`` sweeps courses in
     that many 'spawn' processes (solids come back pickled as BinTools bytes,
     bit-exact); worth it from about 8 courses of 64+ segments, as each worker
     pays ~1 s to import OCP. Raises :class:`SweepError` for the first course
@@ -362,6 +429,7 @@ def sweep_fabric(
                     tolerances=tolerances,
                     check_self_interference=check_self_interference,
                     check_curvature=check_curvature,
+                    method=method,
                 )
             )
             if progress is not None:
@@ -370,7 +438,7 @@ def sweep_fabric(
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    tasks = [(p, float(radius), tolerances, check_self_interference, check_curvature) for p in paths]
+    tasks = [(p, float(radius), tolerances, check_self_interference, check_curvature, method) for p in paths]
     ctx = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=min(workers, n), mp_context=ctx) as pool:
         for k, solid in enumerate(pool.map(_sweep_yarn_task, tasks)):
