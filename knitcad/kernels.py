@@ -116,20 +116,12 @@ def _dist2(coef, sa, ta, sb, tb):
 @njit(cache=_CACHE)
 def _scatter(node_grad, seg_window, s, t, order, v0, v1, v2):
     """node_grad[window(s)] += basis(t) * v."""
-    w0, w1, w2, w3 = _basis(t, order)
-    n0, n1, n2, n3 = seg_window[s, 0], seg_window[s, 1], seg_window[s, 2], seg_window[s, 3]
-    node_grad[n0, 0] += w0 * v0
-    node_grad[n0, 1] += w0 * v1
-    node_grad[n0, 2] += w0 * v2
-    node_grad[n1, 0] += w1 * v0
-    node_grad[n1, 1] += w1 * v1
-    node_grad[n1, 2] += w1 * v2
-    node_grad[n2, 0] += w2 * v0
-    node_grad[n2, 1] += w2 * v1
-    node_grad[n2, 2] += w2 * v2
-    node_grad[n3, 0] += w3 * v0
-    node_grad[n3, 1] += w3 * v1
-    node_grad[n3, 2] += w3 * v2
+    w = _basis(t, order)
+    for j in range(4):
+        n = seg_window[s, j]
+        node_grad[n, 0] += w[j] * v0
+        node_grad[n, 1] += w[j] * v1
+        node_grad[n, 2] += w[j] * v2
 
 
 @njit(cache=_CACHE)
@@ -186,6 +178,82 @@ def box_pairs(lo, hi, margin):
 @njit(cache=_CACHE)
 def _not_neighbours(seg_course, seg_pos, a, b, separation):
     return seg_course[a] != seg_course[b] or abs(seg_pos[a] - seg_pos[b]) >= separation
+
+
+@njit(cache=_CACHE)
+def polyline_crossings(A, B):
+    """Crossings of two polylines in the plane: A (n + 1, 2), B (m + 1, 2).
+
+    Returns (i, j, ta, tb): segment i of A (A[i] + ta (A[i+1] - A[i]),
+    0 <= ta < 1) crosses segment j of B at tb. Segments are binned along x,
+    so the cost grows with n + m and the crossings, not n m.
+    """
+    n, m = A.shape[0] - 1, B.shape[0] - 1
+    x0 = min(A[:, 0].min(), B[:, 0].min())
+    x1 = max(A[:, 0].max(), B[:, 0].max())
+    width = 1e-12
+    for P in (A, B):
+        for k in range(P.shape[0] - 1):
+            width = max(width, abs(P[k + 1, 0] - P[k, 0]))
+    nbin = int((x1 - x0) / width) + 1
+
+    def bin_range(P, k):
+        lo = min(P[k, 0], P[k + 1, 0])
+        hi = max(P[k, 0], P[k + 1, 0])
+        return int((lo - x0) / width), min(int((hi - x0) / width), nbin - 1)
+
+    # B's segments by bin (CSR).
+    count = np.zeros(nbin + 1, dtype=np.int64)
+    for j in range(m):
+        b0, b1 = bin_range(B, j)
+        for b in range(b0, b1 + 1):
+            count[b + 1] += 1
+    start = np.cumsum(count)
+    members = np.empty(start[-1], dtype=np.int64)
+    fill = start[:-1].copy()
+    for j in range(m):
+        b0, b1 = bin_range(B, j)
+        for b in range(b0, b1 + 1):
+            members[fill[b]] = j
+            fill[b] += 1
+    cap = 64
+    oi = np.empty(cap, dtype=np.int64)
+    oj = np.empty(cap, dtype=np.int64)
+    ota = np.empty(cap)
+    otb = np.empty(cap)
+    k = 0
+    for i in range(n):
+        a0, a1 = bin_range(A, i)
+        dax, day = A[i + 1, 0] - A[i, 0], A[i + 1, 1] - A[i, 1]
+        aylo, ayhi = min(A[i, 1], A[i + 1, 1]), max(A[i, 1], A[i + 1, 1])
+        for b in range(a0, a1 + 1):
+            for q in range(start[b], start[b + 1]):
+                j = members[q]
+                # Each pair once: in the first bin the two share.
+                if b != max(a0, bin_range(B, j)[0]):
+                    continue
+                if max(B[j, 1], B[j + 1, 1]) < aylo or min(B[j, 1], B[j + 1, 1]) > ayhi:
+                    continue
+                dbx, dby = B[j + 1, 0] - B[j, 0], B[j + 1, 1] - B[j, 1]
+                den = dax * dby - day * dbx
+                if abs(den) <= 1e-14:
+                    continue
+                rx, ry = B[j, 0] - A[i, 0], B[j, 1] - A[i, 1]
+                ta = (rx * dby - ry * dbx) / den
+                tb = (rx * day - ry * dax) / den
+                if ta < 0.0 or ta >= 1.0 or tb < 0.0 or tb >= 1.0:
+                    continue
+                if k == cap:
+                    cap *= 2
+                    oi2 = np.empty(cap, dtype=np.int64)
+                    oj2 = np.empty(cap, dtype=np.int64)
+                    ota2 = np.empty(cap)
+                    otb2 = np.empty(cap)
+                    oi2[:k], oj2[:k], ota2[:k], otb2[:k] = oi[:k], oj[:k], ota[:k], otb[:k]
+                    oi, oj, ota, otb = oi2, oj2, ota2, otb2
+                oi[k], oj[k], ota[k], otb[k] = i, j, ta, tb
+                k += 1
+    return oi[:k], oj[:k], ota[:k], otb[:k]
 
 
 # --------------------------------------------------------------------------
@@ -761,4 +829,5 @@ def warm_up() -> str:
     close_pairs(coef, window.astype(np.int64), seg_piece, seg_local, seg_piece, seg_pos, active, seg0, nseg, 3.0, 6, True)
     refine_many(coef, seg0, nseg, one, half, one + 1, half, half - 2, half + 2, half - 2, half + 2, 40, 1e-13)
     group_lengths(coef, groups, gt, gw)
+    polyline_crossings(nodes[:7, :2].copy(), nodes[7:, :2].copy())
     return f"numba {numba.__version__}"

@@ -137,31 +137,19 @@ def xy_crossings(cs: CurveSet, nodes: FloatArray, piece_a: int, piece_b: int, pe
     ua, pa = _polyline(cs, nodes, piece_a, per_segment)
     ub, pb = _polyline(cs, nodes, piece_b, per_segment)
     a0, a1 = pa[:-1, :2], pa[1:, :2]
-    b0, b1 = pb[:-1, :2], pb[1:, :2]
     # Bounding-box prefilter on the pieces as a whole.
     if (pa[:, 0].max() < pb[:, 0].min() or pb[:, 0].max() < pa[:, 0].min()
             or pa[:, 1].max() < pb[:, 1].min() or pb[:, 1].max() < pa[:, 1].min()):
         return []
     da = a1 - a0
-    db = b1 - b0
     out: list[Crossing] = []
-    # Chunk over a's segments to bound memory.
-    chunk = 256
-    for s in range(0, a0.shape[0], chunk):
-        A0, DA = a0[s : s + chunk, None, :], da[s : s + chunk, None, :]
-        rel = b0[None, :, :] - A0
-        denom = DA[..., 0] * db[None, :, 1] - DA[..., 1] * db[None, :, 0]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ta = (rel[..., 0] * db[None, :, 1] - rel[..., 1] * db[None, :, 0]) / denom
-            tb = (rel[..., 0] * DA[..., 1] - rel[..., 1] * DA[..., 0]) / denom
-        hit = (np.abs(denom) > 1e-14) & (ta >= 0) & (ta < 1) & (tb >= 0) & (tb < 1)
-        for i, j in zip(*np.nonzero(hit)):
-            gi = s + i
-            u1 = ua[gi] + ta[i, j] * (ua[gi + 1] - ua[gi])
-            u2 = ub[j] + tb[i, j] * (ub[j + 1] - ub[j])
-            za = pa[gi, 2] + ta[i, j] * (pa[gi + 1, 2] - pa[gi, 2])
-            zb = pb[j, 2] + tb[i, j] * (pb[j + 1, 2] - pb[j, 2])
-            point = a0[gi] + ta[i, j] * da[gi]
-            out.append(Crossing(piece_a, float(u1), piece_b, float(u2), point, bool(za > zb)))
+    hits = kernels.polyline_crossings(np.ascontiguousarray(pa[:, :2]), np.ascontiguousarray(pb[:, :2]))
+    for gi, j, ta, tb in zip(*(h.tolist() for h in hits)):
+        u1 = ua[gi] + ta * (ua[gi + 1] - ua[gi])
+        u2 = ub[j] + tb * (ub[j + 1] - ub[j])
+        za = pa[gi, 2] + ta * (pa[gi + 1, 2] - pa[gi, 2])
+        zb = pb[j, 2] + tb * (pb[j + 1, 2] - pb[j, 2])
+        point = a0[gi] + ta * da[gi]
+        out.append(Crossing(piece_a, float(u1), piece_b, float(u2), point, bool(za > zb)))
     out.sort(key=lambda c: c.u_a)
     return out

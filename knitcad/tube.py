@@ -4,9 +4,9 @@ the centreline with a rotation-minimizing frame.
 Pure numpy; :mod:`knitcad.cad` turns the patches into OpenCascade faces.
 
 Why not OpenCascade's own sweep: ``BRepOffsetAPI_MakePipeShell`` (corrected
-Frenet) approximates the same tube with surfaces of degree 6 x 5-11, which
-IGES consumers that expect cubic NURBS reject or re-approximate. Here the tube
-is built in a form that is cubic in both directions:
+Frenet) approximates the same tube with surfaces of degree 6 x 5-11, and the
+IGES file is promised with cubic NURBS curves and surfaces. Here the tube is
+built in a form that is cubic in both directions:
 
 * around the yarn (u), the circle exactly, as a rational cubic B-spline that
   is C1 at its knots (:func:`_c1_circle`): one face per segment;
@@ -17,9 +17,8 @@ is built in a form that is cubic in both directions:
   that never twists -- are interpolated at the knots, clamped at the ends by
   their exact derivatives N' = -(N . T') T and B' = T' x N + T x N'.
 
-C2 inside a face matters: OpenCascade's intersection and integration
-algorithms split a surface at every knot of lower continuity, so C0
-(piecewise Bezier) patches cost the boolean checks several times more.
+C2 along v keeps the files small: one pole per span rather than the three
+of piecewise Bezier (C1 Hermite) spans of the same accuracy.
 
 The section at every knot is then an exact circle of radius R in the plane
 normal to the centreline; in between, the frame is off by O(h^4). The
@@ -38,6 +37,7 @@ import numpy as np
 from scipy.interpolate import BSpline, make_interp_spline
 
 from .spline import FloatArray, bernstein
+
 
 def _c1_circle() -> tuple[FloatArray, FloatArray]:
     """The unit circle as one rational cubic B-spline that is C1 at its knots.
@@ -204,7 +204,7 @@ def segment_patch(bez: FloatArray, T: FloatArray, N: FloatArray, radius: float, 
     Tp = (d2 - np.einsum("ij,ij->i", Te, d2)[:, None] * Te) / speed[:, None]
     Nk = N[idx]
     Bk = np.cross(T[idx], Nk)
-    Ne, Be = Nk[[0, -1]], Bk[[0, -1]]
+    Ne = Nk[[0, -1]]
     Np = -np.einsum("ij,ij->i", Ne, Tp)[:, None] * Te
     Bp = np.cross(Tp, Ne) + np.cross(Te, Np)
     # The centre is a cubic, which the clamped interpolant reproduces exactly.

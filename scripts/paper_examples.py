@@ -15,7 +15,6 @@ A summary table is printed and saved as summary.json.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
