@@ -156,11 +156,15 @@ def relax_fabric(fabric: Fabric, weights: EnergyWeights = DEFAULT_WEIGHTS, toler
     # Contacts held four times stiffer than in the cells: on the whole fabric,
     # locked nodes and the edges leave some contacts fewer ways to close, and a
     # softer pull would leave them a few thousandths of R apart.
-    # The curvature barrier is stiffened alike, so the stronger pull cannot
-    # bend the yarn past it.
+    # The curvature barrier and the length term are stiffened alike, so the
+    # stronger pull can neither bend the yarn past the barrier nor stretch
+    # it: with the length term as in the cells, a random 16 x 16 pattern
+    # came out with a half-stitch 6.8 % longer than assembled (3.5 % with it
+    # stiffened; the limit is 5 %).
     weights = replace(
         weights,
         alpha=RELAX_CONTACT_STIFFENING * weights.alpha,
+        gamma=RELAX_CONTACT_STIFFENING * weights.gamma,
         curvature=RELAX_CONTACT_STIFFENING * weights.curvature,
     )
     prob = fabric_problem(fabric)

@@ -45,6 +45,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plot", default="bench.png")
     ap.add_argument("--no-check", action="store_true", help="skip the boolean interference stage")
     a = ap.parse_args(argv)
+    from knitcad.kernels import warm_up
+
+    warm_up()  # load (or compile) the kernels outside the timed stages
     rows = []
     for kind in a.kinds:
         for n in a.sizes:
