@@ -181,6 +181,20 @@ def _not_neighbours(seg_course, seg_pos, a, b, separation):
 
 
 @njit(cache=_CACHE)
+def _segment_params(A, i, B, j):
+    """Where segment i of polyline A (n, 2) meets segment j of B (m, 2), as
+    the parameters (ta, tb) along each, the intersection of their lines;
+    NaN when they are parallel, so every range test on it fails."""
+    dax, day = A[i + 1, 0] - A[i, 0], A[i + 1, 1] - A[i, 1]
+    dbx, dby = B[j + 1, 0] - B[j, 0], B[j + 1, 1] - B[j, 1]
+    den = dax * dby - day * dbx
+    if abs(den) <= 1e-14:
+        return np.nan, np.nan
+    rx, ry = B[j, 0] - A[i, 0], B[j, 1] - A[i, 1]
+    return (rx * dby - ry * dbx) / den, (rx * day - ry * dax) / den
+
+
+@njit(cache=_CACHE)
 def polyline_crossings(A, B):
     """Crossings of two polylines in the plane: A (n + 1, 2), B (m + 1, 2).
 
@@ -224,7 +238,6 @@ def polyline_crossings(A, B):
     k = 0
     for i in range(n):
         a0, a1 = bin_range(A, i)
-        dax, day = A[i + 1, 0] - A[i, 0], A[i + 1, 1] - A[i, 1]
         aylo, ayhi = min(A[i, 1], A[i + 1, 1]), max(A[i, 1], A[i + 1, 1])
         for b in range(a0, a1 + 1):
             for q in range(start[b], start[b + 1]):
@@ -234,14 +247,8 @@ def polyline_crossings(A, B):
                     continue
                 if max(B[j, 1], B[j + 1, 1]) < aylo or min(B[j, 1], B[j + 1, 1]) > ayhi:
                     continue
-                dbx, dby = B[j + 1, 0] - B[j, 0], B[j + 1, 1] - B[j, 1]
-                den = dax * dby - day * dbx
-                if abs(den) <= 1e-14:
-                    continue
-                rx, ry = B[j, 0] - A[i, 0], B[j, 1] - A[i, 1]
-                ta = (rx * dby - ry * dbx) / den
-                tb = (rx * day - ry * dax) / den
-                if ta < 0.0 or ta >= 1.0 or tb < 0.0 or tb >= 1.0:
+                ta, tb = _segment_params(A, i, B, j)
+                if not (0.0 <= ta < 1.0 and 0.0 <= tb < 1.0):
                     continue
                 if k == cap:
                     cap *= 2
@@ -490,16 +497,9 @@ def crossings(coef, piece_seg0, piece_nseg, pa, pb, sa0, sb0, window, samples, i
         # The polyline crossing nearest the seed.
         best, ua, ub = np.inf, sa0[c], sb0[c]
         for i in range(k - 1):
-            dax, day = A[i + 1, 0] - A[i, 0], A[i + 1, 1] - A[i, 1]
             for j in range(k - 1):
-                dbx, dby = B[j + 1, 0] - B[j, 0], B[j + 1, 1] - B[j, 1]
-                den = dax * dby - day * dbx
-                if abs(den) <= 1e-14:
-                    continue
-                rx, ry = B[j, 0] - A[i, 0], B[j, 1] - A[i, 1]
-                ta = (rx * dby - ry * dbx) / den
-                tb = (rx * day - ry * dax) / den
-                if ta < 0.0 or ta > 1.0 or tb < 0.0 or tb > 1.0:
+                ta, tb = _segment_params(A, i, B, j)
+                if not (0.0 <= ta <= 1.0 and 0.0 <= tb <= 1.0):
                     continue
                 ca = lo_a + (i + ta) * step_a
                 cb = lo_b + (j + tb) * step_b

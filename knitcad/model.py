@@ -170,14 +170,9 @@ class KnitFabric:
 
     def to_assembly(self):
         """The yarns as a ``cadquery.Assembly``, one named, coloured part per course."""
-        import cadquery as cq
+        from .cad import to_assembly
 
-        from .cad import course_colors
-
-        asm = cq.Assembly(name="knitcad_fabric")
-        for s, rgb in zip(self.solids, course_colors(len(self.solids))):
-            asm.add(cq.Solid(s.shape), name=s.name, color=cq.Color(*rgb))
-        return asm
+        return to_assembly(self.solids)
 
     def mesh(
         self,

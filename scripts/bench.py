@@ -5,8 +5,9 @@
 
 For square jersey and random knit/purl patterns of N stitches a side: cells
 (from the cache after the first), assembly + relaxation, centreline checks,
-sweep, interference, STEP and IGES export. Peak memory is the resident set of
-this process and its children (ru_maxrss), sampled after each stage. Prints a
+sweep, interference, STEP and IGES export. Each size runs in a fresh process; peak
+memory is the resident set of that process and its children (ru_maxrss),
+sampled after each stage. Prints a
 table, saves it as JSON next to the plot, and a log-log plot of time against
 stitch count.
 """
@@ -15,11 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import random
 import resource
 import sys
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import knitcad
@@ -38,6 +41,34 @@ def pattern_for(kind: str, n: int, seed: int = 1) -> str:
     return ";".join("".join(rng.choice("kp") for _ in range(n)) for _ in range(n))
 
 
+def run_one(kind: str, n: int, check: bool) -> dict:
+    """Build, sweep, check and export one fabric; timings (s) and peak memory (MB)."""
+    from knitcad.kernels import warm_up
+
+    warm_up()  # load (or compile) the kernels outside the timed stages
+    row: dict = {"kind": kind, "n": n, "stitches": n * n}
+    t0 = time.perf_counter()
+    try:
+        f = knitcad.build(pattern_for(kind, n))
+        row["mem_build_mb"] = peak_mb()
+        with tempfile.TemporaryDirectory() as tmp:
+            _ = f.solids
+            row["mem_solids_mb"] = peak_mb()
+            if check:
+                f.check()
+                row["mem_check_mb"] = peak_mb()
+            f.export_step(Path(tmp) / "f.step")
+            f.export_iges(Path(tmp) / "f.iges")
+        row.update({f"t_{k}": v for k, v in f.timings.items()})
+    except knitcad.KnitcadError as exc:
+        # One size failing (an optimization that cannot meet its requirements)
+        # is a result to report, not a reason to lose the rest of the run.
+        row["error"] = f"{type(exc).__name__}: {exc}"
+    row["t_total"] = time.perf_counter() - t0
+    row["mem_peak_mb"] = peak_mb()
+    return row
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="*", default=[4, 8, 16, 32])
@@ -45,35 +76,28 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plot", default="bench.png")
     ap.add_argument("--no-check", action="store_true", help="skip the boolean interference stage")
     a = ap.parse_args(argv)
-    from knitcad.kernels import warm_up
-
-    warm_up()  # load (or compile) the kernels outside the timed stages
     rows = []
+    failures = 0
+    # Each size in a fresh process: peak memory is then that size's own, not
+    # the high-water mark of every larger fabric built before it.
+    ctx = multiprocessing.get_context("spawn")
     for kind in a.kinds:
         for n in a.sizes:
-            row = {"kind": kind, "n": n, "stitches": n * n}
-            t0 = time.perf_counter()
-            f = knitcad.build(pattern_for(kind, n))
-            row.update({f"t_{k}": v for k, v in f.timings.items()})
-            row["mem_build_mb"] = peak_mb()
-            with tempfile.TemporaryDirectory() as tmp:
-                _ = f.solids
-                row["mem_solids_mb"] = peak_mb()
-                if not a.no_check:
-                    f.check()
-                    row["mem_check_mb"] = peak_mb()
-                f.export_step(Path(tmp) / "f.step")
-                f.export_iges(Path(tmp) / "f.iges")
-            row.update({f"t_{k}": v for k, v in f.timings.items()})
-            row["t_total"] = time.perf_counter() - t0
-            row["mem_peak_mb"] = peak_mb()
+            with ProcessPoolExecutor(max_workers=1, mp_context=ctx) as pool:
+                row = pool.submit(run_one, kind, n, not a.no_check).result()
+            failures += "error" in row
             rows.append(row)
             print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
     stages = ["t_cells", "t_relax", "t_geometry_checks", "t_solids", "t_interference", "t_export_step", "t_export_iges", "t_total"]
     print()
-    print(f"{'kind':7s} {'N':>3s} " + " ".join(f"{s[2:]:>12s}" for s in stages) + f" {'peak MB':>8s}")
+    print("| kind | N | stitches | " + " | ".join(s[2:] for s in stages) + " | peak MB |")
+    print("|---|---|---|" + "---|" * (len(stages) + 1))
     for r in rows:
-        print(f"{r['kind']:7s} {r['n']:3d} " + " ".join(f"{r.get(s, float('nan')):12.2f}" for s in stages) + f" {r['mem_peak_mb']:8.0f}")
+        if "error" in r:
+            print(f"| {r['kind']} | {r['n']} | {r['stitches']} | failed: {r['error']} |")
+            continue
+        cells = " | ".join(f"{r[s]:.2f}" if s in r else "-" for s in stages)
+        print(f"| {r['kind']} | {r['n']} | {r['stitches']} | {cells} | {r['mem_peak_mb']:.0f} |")
     plot = Path(a.plot)
     plot.with_suffix(".json").write_text(json.dumps(rows, indent=1))
     import matplotlib
@@ -83,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
 
     fig, ax = plt.subplots(figsize=(7, 5))
     for kind in a.kinds:
-        rs = [r for r in rows if r["kind"] == kind]
+        rs = [r for r in rows if r["kind"] == kind and "error" not in r]
         for s in ("t_relax", "t_solids", "t_interference", "t_total"):
             if all(s in r for r in rs):
                 ax.loglog([r["stitches"] for r in rs], [r[s] for r in rs], "o-", label=f"{kind} {s[2:]}")
@@ -93,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
     ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(plot, dpi=110)
-    return 0
+    return 1 if failures else 0
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ from .export import (
     iges_spline_degrees,
     read_iges,
     read_step,
+    to_assembly,
 )
 from .interference import (
     InterferenceReport,
@@ -38,6 +39,7 @@ __all__ = [
     "centreline_distance",
     "check_interference",
     "course_colors",
+    "to_assembly",
     "export_step",
     "export_iges",
     "read_step",

@@ -64,6 +64,7 @@ from .solids import YarnSolid, cubic_solids
 
 __all__ = [
     "course_colors",
+    "to_assembly",
     "export_step",
     "export_iges",
     "read_step",
@@ -78,6 +79,20 @@ RGB = tuple[float, float, float]
 def course_colors(n: int) -> list[RGB]:
     """``n`` distinct, saturated RGB colours in [0, 1] (golden-ratio hues)."""
     return [colorsys.hsv_to_rgb((0.07 + 0.618034 * k) % 1.0, 0.65, 0.9) for k in range(n)]
+
+
+def to_assembly(solids: Sequence[YarnSolid], name: str = "knitcad_fabric"):
+    """A ``cadquery.Assembly`` with one named, coloured part per course.
+
+    Same names and colours as :func:`export_step`.
+    """
+    import cadquery as cq
+
+    _check_solids(solids)
+    asm = cq.Assembly(name=name)
+    for s, rgb in zip(solids, course_colors(len(solids))):
+        asm.add(cq.Solid(s.shape), name=s.name, color=cq.Color(*rgb))
+    return asm
 
 
 def _atomic_write(path: str | os.PathLike[str], suffix: str, write: Callable[[str], None]) -> Path:
