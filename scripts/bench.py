@@ -5,11 +5,10 @@
 
 For square jersey and random knit/purl patterns of N stitches a side: cells
 (from the cache after the first), assembly + relaxation, centreline checks,
-sweep, interference, STEP and IGES export. Each size runs in a fresh process; peak
-memory is the resident set of that process and its children (ru_maxrss),
-sampled after each stage. Prints a
-table, saves it as JSON next to the plot, and a log-log plot of time against
-stitch count.
+sweep, interference, STEP and IGES export. Each size runs in a fresh
+process; peak memory is the resident set of that process and its children
+(ru_maxrss), sampled after each stage. Prints a markdown table, saves it as
+JSON next to the plot, and a log-log plot of time against stitch count.
 """
 
 from __future__ import annotations

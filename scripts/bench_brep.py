@@ -19,11 +19,9 @@ import argparse
 import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import knitcad
-from knitcad.cad import check_interference, export_iges, export_step, sweep_fabric
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench import pattern_for  # noqa: E402  (the same patterns as the end-to-end benchmark)
@@ -50,23 +48,18 @@ def main(argv: list[str] | None = None) -> int:
     for kind in a.kinds:
         for n in a.sizes:
             fabric = knitcad.build(pattern_for(kind, n))
-            paths = list(fabric.centrelines)
-            radius = fabric.params.yarn_radius
-            segs = sum(p.n_segments for p in paths)
-            t0 = time.perf_counter()
-            solids = sweep_fabric(paths, radius, tolerances=fabric.tolerances)
-            t_sweep = time.perf_counter() - t0
+            segs = sum(p.n_segments for p in fabric.centrelines)
+            # The model's own stages, which time themselves into fabric.timings.
+            solids = fabric.solids
             dv = max(abs(s.volume_error) for s in solids)
-            rep = check_interference(paths, radius, fabric.tolerances, workers=a.workers)
+            rep = fabric.check(workers=a.workers)
             failures += not rep.passed
             with tempfile.TemporaryDirectory() as tmp:
-                t0 = time.perf_counter()
-                step = export_step(solids, Path(tmp) / "f.step")
-                t_step = time.perf_counter() - t0
-                t0 = time.perf_counter()
-                iges = export_iges(solids, Path(tmp) / "f.iges")
-                t_iges = time.perf_counter() - t0
+                step = fabric.export_step(Path(tmp) / "f.step")
+                iges = fabric.export_iges(Path(tmp) / "f.iges")
                 step_mb, iges_mb = step.stat().st_size / 1e6, iges.stat().st_size / 1e6
+            t = fabric.timings
+            t_sweep, t_step, t_iges = t["solids"], t["export_step"], t["export_iges"]
             stitches = n * n
             print(
                 f"{kind:7s} {n:3d} {segs:6d} {t_sweep:8.2f} {dv:9.1e} {rep.n_pieces:6d} {rep.n_candidate_pairs:6d} "
