@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._types import Progress
-from .errors import GeometryError, UsageError
+from .errors import GeometryError, ParameterError, UsageError
 from .geometry.centreline import YarnPath
 from .io.atomic import write_json
 from .io.cache import load_cells, store_cells
@@ -397,7 +397,7 @@ class FabricModel:
         order: int = 1,
         around: int = 8,
         element_size: float | None = None,
-        load: str = "small",
+        load: str | None = None,
         strain: float = 0.01,
         friction: float = 0.2,
         material: Material | TransverselyIsotropic | None = None,
@@ -425,11 +425,14 @@ class FabricModel:
         elements, element_type, order, around, element_size
             The mesh: family ``hex``/``tet``, ABAQUS type, tet order,
             elements around the circle, element size (mm).
-        load : str
-            ``small`` (today's small static step), ``tension-course``,
-            ``tension-wale`` (NLGEOM clamp-to-clamp tension) or ``none``.
+        load : str, optional
+            ``small`` (today's small static step, the default), ``tension-course``,
+            ``tension-wale`` (NLGEOM clamp-to-clamp tension) or ``none``; a
+            periodic cell: ``strain-xx`` (default), ``strain-yy``, ``strain-xy``
+            (a macroscopic strain through periodic boundary conditions, see
+            :class:`knitcad.fea.abaqus.PeriodicStep`) or ``none``.
         strain : float
-            Nominal strain the tension tests reach.
+            Nominal strain the tension tests reach (a periodic cell: the macroscopic strain).
         friction : float
             Coulomb coefficient between the yarns.
         material : Material or TransverselyIsotropic, optional
@@ -462,13 +465,16 @@ class FabricModel:
         from .fea.abaqus import Material as IsotropicMaterial
         from .fea.pipeline import MeshOptions, SolveStopped, mesh_fabric
 
-        if self.periodic:
-            # The free-edge meshes and load cases would treat the cell's cut
-            # pieces as yarn ends; the periodic mesh and its constraints do not exist yet.
-            raise UsageError(
-                "a periodic cell cannot be meshed yet (no periodic boundary conditions); "
-                "build the fabric without --periodic to mesh it"
+        if load is None:
+            load = "strain-xx" if self.periodic else "small"
+        periodic_load = load in ("strain-xx", "strain-yy", "strain-xy")
+        if self.periodic and not (periodic_load or load == "none"):
+            raise ParameterError(
+                f"a periodic cell takes load strain-xx, strain-yy or strain-xy (or none), not {load!r}: "
+                "the free-edge load cases do not combine with --periodic"
             )
+        if periodic_load and not self.periodic:
+            raise ParameterError(f"load {load!r} needs a periodic cell: build the fabric with periodic=True")
         options = MeshOptions(
             elements=elements,
             element_type=element_type,
@@ -492,6 +498,13 @@ class FabricModel:
         def step_file() -> Path:
             return Path(step_path) if step_path else self.export_step(out / "fabric.step")
 
+        cell = None
+        if self.periodic:
+            from .fea.periodic import CellInput
+
+            points = np.array([c.point for c in self.geometry.contacts], dtype=float).reshape(-1, 3)
+            cell = CellInput(fabric=self.yarns, box=self.box.box, contact_points=points)
+
         pairs = sorted({(min(c.course_a, c.course_b), max(c.course_a, c.course_b)) for c in self.geometry.contacts})
 
         def record(run: MeshRun) -> None:
@@ -512,6 +525,7 @@ class FabricModel:
                 step_file=step_file,
                 title=self.pattern.label(),
                 progress=self.progress,
+                cell=cell,
             )
         except SolveStopped as exc:
             record(exc.run)

@@ -32,8 +32,11 @@ def register(sub: Any, shared: SharedOptions) -> None:
         "centrelines (8 around, 2R long), or with --elements tet gmsh tetrahedra of the exported fabric.step. "
         "Writes fabric.inp (ABAQUS/CalculiX), mesh.vtu and report.json (with a 'mesh' key) into DIR. "
         "--load chooses the step: small (a small static pull), tension-course / tension-wale (an NLGEOM tension "
-        "test between two clamps to --strain) or none (the model only). With --run-ccx, run CalculiX; a tension "
-        "test then writes curve.csv and curve.png and result.vtu. A run that fails or stops early keeps "
+        "test between two clamps to --strain) or none (the model only). With --periodic, PATTERN is one repeat "
+        "of an infinite fabric: its periodic cell is meshed with conformal cut faces and periodic boundary "
+        "conditions (*EQUATION to two reference nodes), and --load is strain-xx (default), strain-yy or "
+        "strain-xy, a macroscopic strain --strain. With --run-ccx, run CalculiX; a tension test or a periodic "
+        "cell then writes curve.csv and curve.png and result.vtu. A run that fails or stops early keeps "
         "report.json, the deck, CalculiX's output and the curve up to the last converged increment, and exits 1; "
         "an interrupted run writes nothing.",
         epilog=shared.epilog,
@@ -66,15 +69,26 @@ def register(sub: Any, shared: SharedOptions) -> None:
         help="element length along the yarn (hex; default 2R for C3D20R, R for 8-node types) or maximum size "
         "(tet; default R / 2), mm",
     )
+    g.add_argument(
+        "--periodic",
+        action="store_true",
+        help="mesh the periodic cell of which PATTERN is one repeat, with periodic boundary conditions "
+        "(hexahedra only; loads strain-xx, strain-yy, strain-xy)",
+    )
     g = m.add_argument_group("load and material")
     g.add_argument(
         "--load",
-        choices=LOADS,
-        default="small",
-        help="small (default), tension-course, tension-wale or none",
+        choices=LOADS + PERIODIC_LOADS,
+        default=None,
+        help="small (default), tension-course, tension-wale or none; with --periodic strain-xx (default: "
+        "uniaxial stress along X), strain-yy (along Y) or strain-xy (simple shear), or none",
     )
     g.add_argument(
-        "--strain", type=float, default=0.01, metavar="S", help="tension tests: nominal strain to reach (default 0.01)"
+        "--strain",
+        type=float,
+        default=0.01,
+        metavar="S",
+        help="tension tests: nominal strain to reach; --periodic: the macroscopic strain (default 0.01)",
     )
     g.add_argument(
         "--friction", type=float, default=0.2, metavar="MU", help="yarn-yarn friction coefficient (default 0.2)"
@@ -105,6 +119,8 @@ def register(sub: Any, shared: SharedOptions) -> None:
 
 #: The load cases (:class:`knitcad.fea.abaqus.LoadCase`), spelled out so that parsing imports no FEA code.
 LOADS = ("small", "tension-course", "tension-wale", "none")
+#: The load cases of a periodic cell.
+PERIODIC_LOADS = ("strain-xx", "strain-yy", "strain-xy")
 
 #: Transversely isotropic options: flag, TransverselyIsotropic field, metavar, help.
 _TRANSVERSE = (
@@ -169,6 +185,18 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
         raise UsageError(f"--around must be a multiple of 4 and at least 8, got {args.around}")
     if args.strain >= 1:
         raise UsageError(f"--strain is a fraction (0.05 = 5 %), must be below 1, got {args.strain:g}")
+    periodic = getattr(args, "periodic", False)
+    if args.load is None:
+        args.load = "strain-xx" if periodic else "small"
+    if periodic and args.load not in PERIODIC_LOADS + ("none",):
+        raise UsageError(
+            f"--load {args.load} does not combine with --periodic: a periodic cell takes "
+            f"{', '.join(PERIODIC_LOADS)} or none"
+        )
+    if not periodic and args.load in PERIODIC_LOADS:
+        raise UsageError(f"--load {args.load} is a periodic cell's load case: add --periodic")
+    if periodic and args.elements != "hex":
+        raise UsageError("--periodic meshes hexahedra only: drop --elements tet")
     if args.run_ccx and args.load == "none":
         raise UsageError("--run-ccx with --load none: the deck has no step, so there is nothing to solve")
     opts = {
@@ -211,7 +239,16 @@ def _summary(run: MeshRun, pattern: str) -> list[str]:
     lines.append(f"  contact pairs: {', '.join(f'{a}-{b}' for a, b in d.contact_pairs) or 'none'}")
     r = run.calculix
     if r is not None:
-        if run.curve is not None:
+        if run.curve is not None and d.load.is_periodic:
+            cv = run.curve
+            comp = d.load.value.split("-")[1]
+            k0 = cv.initial_stiffness
+            lines.append(
+                f"  CalculiX: macroscopic strain {comp} {cv.strain_reached:.4g} reached in {len(r.increments)} "
+                f"increments, {r.wall_time:.1f} s; stress N_{comp} {cv.force_per_width[-1]:.5g} N/mm, initial "
+                f"tangent stiffness {'n/a' if k0 is None else f'{k0:.5g}'} N/mm"
+            )
+        elif run.curve is not None:
             cv = run.curve
             lines.append(
                 f"  CalculiX: strain {cv.strain_reached:.4g} reached in {len(r.increments)} increments, "

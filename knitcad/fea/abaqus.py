@@ -77,11 +77,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import MeshError, ParameterError
+from ..geometry.periodic import Periods
 from ..io.atomic import write_text
 from ..params import FabricParams
 from .hexmesh import HexCourseMesh, HexMesh
 from .hexquality import HEX8_FACES, HEX20_FACES
 from .mesh import TET_FACES, CourseMesh, VolumeMesh, find_touching_pairs
+from .periodic import PeriodicPairs
 
 __all__ = [
     "Material",
@@ -90,6 +92,8 @@ __all__ = [
     "LoadCase",
     "StaticStep",
     "TensionStep",
+    "PeriodicStep",
+    "REFERENCE_SETS",
     "DeckSummary",
     "write_inp",
     "course_label",
@@ -106,11 +110,19 @@ class LoadCase(str, Enum):
     TENSION_COURSE = "tension-course"
     TENSION_WALE = "tension-wale"
     NONE = "none"
+    STRAIN_XX = "strain-xx"
+    STRAIN_YY = "strain-yy"
+    STRAIN_XY = "strain-xy"
 
     @property
     def is_tension(self) -> bool:
         """Whether it is one of the NLGEOM tension tests."""
         return self in (LoadCase.TENSION_COURSE, LoadCase.TENSION_WALE)
+
+    @property
+    def is_periodic(self) -> bool:
+        """Whether it is a macroscopic strain of a periodic cell (``knitcad mesh --periodic``)."""
+        return self in (LoadCase.STRAIN_XX, LoadCase.STRAIN_YY, LoadCase.STRAIN_XY)
 
 
 @dataclass(frozen=True)
@@ -321,6 +333,110 @@ class TensionStep:
         return 0 if self.load is LoadCase.TENSION_COURSE else 1
 
 
+#: Reference nodes of a periodic deck: the displacement of each is the
+#: jump of the displacement across the cell along one period vector.
+REFERENCE_SETS = ("REF_X", "REF_Y")
+
+
+@dataclass(frozen=True)
+class PeriodicStep:
+    """A macroscopic strain applied to a periodic cell through its two reference nodes (NLGEOM).
+
+    Every node pair on opposite faces obeys u(x + L) - u(x) = u_ref
+    (``*EQUATION``), ``REF_X`` for the pairs across X (L = (px, 0, 0)),
+    ``REF_Y`` across Y; u_ref is then the macroscopic displacement gradient
+    times the period vector: ``REF_X`` = (H_xx, H_yx, H_zx) px, ``REF_Y`` =
+    (H_xy, H_yy, H_zy) py. What each load case prescribes (all others free,
+    i.e. their macroscopic stress is zero):
+
+    - ``strain-xx``: REF_X u1 = S px, u2 = 0 (no rigid rotation about Z),
+      u3 = 0, REF_Y u3 = 0 (no rigid tilt); free REF_Y u1 (shear) and u2
+      (lateral contraction): uniaxial stress along X.
+    - ``strain-yy``: REF_Y u2 = S py, u3 = 0, REF_X u2 = 0, u3 = 0; free
+      REF_X u1 (lateral contraction) and REF_Y u1 (shear): uniaxial stress along Y.
+    - ``strain-xy``: simple shear H_xy = S: REF_Y u1 = S py, every other
+      reference degree of freedom 0.
+
+    Out of the plane the cell is free (it has no period there); one node is
+    fixed in x, y, z against rigid translation.
+
+    Attributes
+    ----------
+    load : LoadCase
+        STRAIN_XX, STRAIN_YY or STRAIN_XY.
+    strain : float
+        S at the end of the step.
+    increment : (4,) float, optional
+        ``*STATIC`` initial, period, minimum, maximum (default :meth:`default_increment`).
+    max_increments : int
+        ``INC=`` of the step.
+    field_output : bool
+        Write U to the .frd file every increment.
+    spring_stiffness : float, optional
+        Grounded springs (x, y, z) on one node of every course of the repeat
+        but the fixed node's, which are held only by contact while the
+        designed gaps are open; default 1e-7 E R.
+    """
+
+    load: LoadCase
+    strain: float
+    increment: tuple[float, float, float, float] | None = None
+    max_increments: int = 1000
+    field_output: bool = True
+    spring_stiffness: float | None = None
+
+    def __post_init__(self) -> None:
+        if not self.load.is_periodic:
+            raise ParameterError(f"a periodic step needs strain-xx, strain-yy or strain-xy, got {self.load.value!r}")
+        if not (math.isfinite(self.strain) and self.strain > 0):
+            raise ParameterError(f"strain must be a positive number, got {self.strain!r}")
+
+    def default_increment(self) -> tuple[float, float, float, float]:
+        """(0.05, 1, 1e-5, 0.1): the first point at S / 20 gives the initial tangent stiffness."""
+        return (0.05, 1.0, 1e-5, 0.1)
+
+    def prescribed(self, periods: Periods) -> dict[tuple[str, int], float]:
+        """The prescribed reference degrees of freedom: ``(set, dof 1..3) -> displacement`` (mm)."""
+        S = self.strain
+        if self.load is LoadCase.STRAIN_XX:
+            return {("REF_X", 1): S * periods.x, ("REF_X", 2): 0.0, ("REF_X", 3): 0.0, ("REF_Y", 3): 0.0}
+        if self.load is LoadCase.STRAIN_YY:
+            return {("REF_Y", 2): S * periods.y, ("REF_Y", 3): 0.0, ("REF_X", 2): 0.0, ("REF_X", 3): 0.0}
+        return {
+            ("REF_X", 1): 0.0,
+            ("REF_X", 2): 0.0,
+            ("REF_X", 3): 0.0,
+            ("REF_Y", 1): S * periods.y,
+            ("REF_Y", 2): 0.0,
+            ("REF_Y", 3): 0.0,
+        }
+
+    @property
+    def stress_component(self) -> tuple[str, int, str]:
+        """Which reaction gives the macroscopic stress: (node set, force axis 0..2, the period it is divided by).
+
+        The reaction conjugate to a reference node's displacement is the sum
+        of the constraint forces of its equations, which is the total force
+        of the dependent nodes (``PBC_X1``, ``PBC_Y1``): CalculiX 2.20 prints
+        zero for a reference node that belongs to no element. N_xx =
+        F(PBC_X1)_x / py, N_yy = F(PBC_Y1)_y / px, N_xy = F(PBC_Y1)_x / px.
+        """
+        if self.load is LoadCase.STRAIN_XX:
+            return ("PBC_X1", 0, "y")
+        if self.load is LoadCase.STRAIN_YY:
+            return ("PBC_Y1", 1, "x")
+        return ("PBC_Y1", 0, "x")
+
+    @property
+    def free_components(self) -> tuple[tuple[str, int], ...]:
+        """The (dependent set, axis) whose total force must vanish: those of the free reference degrees of freedom."""
+        if self.load is LoadCase.STRAIN_XX:
+            return (("PBC_Y1", 0), ("PBC_Y1", 1))
+        if self.load is LoadCase.STRAIN_YY:
+            return (("PBC_X1", 0), ("PBC_Y1", 0))
+        return ()
+
+
 @dataclass(frozen=True)
 class DeckSummary:
     """What :func:`write_inp` wrote."""
@@ -338,7 +454,8 @@ class DeckSummary:
     load: LoadCase = LoadCase.SMALL
     grip_nodes: tuple[int, int] = (0, 0)
     n_orientations: int = 0
-    step: StaticStep | TensionStep | None = None
+    step: StaticStep | TensionStep | PeriodicStep | None = None
+    periodic_nodes: dict = field(default_factory=dict)
 
 
 def course_label(name: str) -> str:
@@ -347,6 +464,15 @@ def course_label(name: str) -> str:
     if not label or not label[0].isalpha():
         label = "C_" + label
     return label[:70]
+
+
+def _short_names(mesh: SolidMesh) -> list[str]:
+    """Short distinct labels of the courses for surface and orientation names: ``C00``..., else ``P00``... by index.
+
+    A periodic cell's pieces (``course_00_p1``, ``course_00_from_above_p1``) share their digits.
+    """
+    names = [_short(c.name) for c in mesh.courses]
+    return names if len(set(names)) == len(names) else [f"P{k:02d}" for k in range(len(names))]
 
 
 def _short(name: str) -> str:
@@ -415,12 +541,14 @@ def _contact_faces(
     margin: float,
     target: np.ndarray | None = None,
     exclude: np.ndarray | None = None,
+    exclude_any: np.ndarray | None = None,
 ) -> np.ndarray:
     """Boundary faces (local element, face id) of course a near course b.
 
     Near: the face centroid within ``margin`` of a surface node of b, or,
     with ``target`` (k, 3) samples of b's centreline, within ``margin`` of
-    those. Cap faces, and faces whose nodes all lie in ``exclude`` (the grips), are left out.
+    those. Cap faces, faces whose nodes all lie in ``exclude`` (the grips), and
+    faces with any node in ``exclude_any`` (a periodic cell's face nodes), are left out.
     """
     from scipy.spatial import cKDTree
 
@@ -437,6 +565,9 @@ def _contact_faces(
     if exclude is not None and exclude.size:
         face_nodes = ca.elements[bf[:, 0][:, None], all_tab[bf[:, 1] - 1]]
         keep &= ~np.all(np.isin(face_nodes, exclude), axis=1)
+    if exclude_any is not None and exclude_any.size:
+        face_nodes = ca.elements[bf[:, 0][:, None], all_tab[bf[:, 1] - 1]]
+        keep &= ~np.any(np.isin(face_nodes, exclude_any), axis=1)
     return bf[keep]
 
 
@@ -502,11 +633,12 @@ def _section_lines(
         )
     lines: list[str] = []
     count = 0
-    for c, first in zip(mesh.courses, first_id):
+    shorts = _short_names(mesh)
+    for c, first, short in zip(mesh.courses, first_id, shorts):
         for s in np.unique(c.slab):
             idx = np.flatnonzero(c.slab == s)
             t, n = c.frames[idx[0], 0], c.frames[idx[0], 1]
-            name = f"OR_{_short(c.name)}_{int(s)}"
+            name = f"OR_{short}_{int(s)}"
             lines.append(f"*ORIENTATION, NAME={name}, SYSTEM=RECTANGULAR")
             lines.append(", ".join(_fmt(v) for v in (*t, *n)))
             lines.append(f"*ELSET, ELSET=E{name}")
@@ -529,6 +661,48 @@ def _spring_lines(nodes: np.ndarray, first_id: int, stiffness: float) -> tuple[l
     return lines, eid
 
 
+def _periodic_anchor_nodes(mesh: HexMesh, cell: PeriodicPairs) -> tuple[int, np.ndarray]:
+    """The node fixed against rigid translation, and one node per other course of the repeat for a weak spring.
+
+    Each is the node nearest the middle of its course's longest piece, away
+    from every cell face (0-based ids).
+    """
+    on_face = cell.face_nodes
+    best: dict[int, tuple[float, int]] = {}
+    for c, course in zip(mesh.courses, cell.piece_course.tolist()):
+        nodes = np.setdiff1d(np.unique(c.elements), on_face)
+        if nodes.size == 0:
+            continue
+        mid = mesh.nodes[nodes].mean(axis=0)
+        pick = int(nodes[np.argmin(np.linalg.norm(mesh.nodes[nodes] - mid, axis=1))])
+        if course not in best or c.length > best[course][0]:
+            best[course] = (c.length, pick)
+    if not best:
+        raise MeshError("deck: every node of the periodic mesh lies on a cell face")
+    order = sorted(best)
+    return best[order[0]][1], np.array([best[k][1] for k in order[1:]], dtype=np.int64)
+
+
+def _periodic_lines(cell: PeriodicPairs, ref_ids: dict[str, int], fix: int) -> list[str]:
+    """Node sets of the reference and fixed nodes, and the ``*EQUATION`` of every pair and direction."""
+    lines = [
+        "** periodic boundary conditions: u(dependent) - u(partner) - u(reference) = 0 for every node pair",
+        "** on opposite cell faces (REF_X across X, REF_Y across Y) and every direction",
+    ]
+    for name, nid in ref_ids.items():
+        lines += [f"*NSET, NSET={name}", str(nid)]
+    lines += ["*NSET, NSET=PBC_FIX", str(fix + 1)]
+    for name, rows in (("PBC_X1", cell.x_pairs), ("PBC_Y1", cell.y_pairs)):
+        if rows.size:
+            lines.append(f"*NSET, NSET={name}")
+            lines.extend(_id_lines(rows[:, 0] + 1))
+    for name, rows in (("REF_X", cell.x_pairs), ("REF_Y", cell.y_pairs)):
+        for dep, ind in rows.tolist():
+            for d in (1, 2, 3):
+                lines += ["*EQUATION", "3", f"{dep + 1}, {d}, 1., {ind + 1}, {d}, -1., {ref_ids[name]}, {d}, -1."]
+    return lines
+
+
 def write_inp(
     mesh: SolidMesh,
     path: str | os.PathLike,
@@ -536,7 +710,7 @@ def write_inp(
     contact_pairs: str | Sequence[tuple[int | str, int | str]] = "auto",
     material: Material | TransverselyIsotropic = Material(),
     contact: ContactSettings = ContactSettings(),
-    step: StaticStep | TensionStep | None = StaticStep(),
+    step: StaticStep | TensionStep | PeriodicStep | None = StaticStep(),
     gap: float = FabricParams().contact_gap,
     heading: str | None = None,
     centrelines: Sequence[np.ndarray] | None = None,
@@ -576,6 +750,14 @@ def write_inp(
         A pair or course name is not in the mesh, or the material needs a frame the mesh lacks.
     """
     n_c = len(mesh.courses)
+    cell = mesh.periodic if isinstance(mesh, HexMesh) else None
+    if isinstance(step, PeriodicStep) and cell is None:
+        raise ParameterError(f"the {step.load.value} load case needs a periodic cell's mesh (build with --periodic)")
+    if cell is not None and step is not None and not isinstance(step, PeriodicStep):
+        raise ParameterError(
+            "a periodic cell takes the load cases strain-xx, strain-yy, strain-xy (or none); "
+            "the free-edge load cases do not combine with --periodic"
+        )
     if isinstance(contact_pairs, str):
         if contact_pairs != "auto":
             raise ParameterError(f"contact_pairs must be 'auto' or a list of pairs, got {contact_pairs!r}")
@@ -620,6 +802,14 @@ def write_inp(
     w("*NODE, NSET=NALL")
     for i, (x, y, z) in enumerate(mesh.nodes, start=1):
         w(f"{i}, {_fmt(x)}, {_fmt(y)}, {_fmt(z)}")
+    ref_ids: dict[str, int] = {}
+    if cell is not None:
+        # The reference nodes sit at the box corners their period vectors point to; they belong to no element.
+        cb = cell.box
+        corners = {"REF_X": (cb.x0 + cb.periods.x, cb.y0), "REF_Y": (cb.x0, cb.y0 + cb.periods.y)}
+        for k, name in enumerate(REFERENCE_SETS):
+            ref_ids[name] = mesh.n_nodes + 1 + k
+            w(f"{ref_ids[name]}, {_fmt(corners[name][0])}, {_fmt(corners[name][1])}, 0.")
 
     courses: Sequence[CourseMesh | HexCourseMesh] = mesh.courses
     first_id = []
@@ -655,13 +845,15 @@ def write_inp(
     surface_faces: dict[str, int] = {}
     pair_lines: list[tuple[str, str]] = []
     exclude = np.union1d(*grips) if grips is not None else None
+    exclude_any = cell.face_nodes if cell is not None else None
+    shorts = _short_names(mesh)
     for i, j in pairs:
         names = []
         for a, b in ((i, j), (j, i)):
             target = np.asarray(centrelines[b]) if centrelines is not None else None
             dist = reach if target is not None else margin
-            faces = _contact_faces(mesh, a, b, dist, target, exclude)
-            sname = f"{_short(mesh.courses[a].name)}_NEAR_{_short(mesh.courses[b].name)}"
+            faces = _contact_faces(mesh, a, b, dist, target, exclude, exclude_any)
+            sname = f"{shorts[a]}_NEAR_{shorts[b]}"
             if faces.size == 0:
                 raise MeshError(
                     f"deck: no face of {mesh.courses[a].name} lies within {dist:g} of "
@@ -685,6 +877,17 @@ def write_inp(
             opt = f", ADJUST={_fmt(contact.adjust)}" if contact.adjust is not None else ""
             w(f"*CONTACT PAIR, INTERACTION={contact.interaction_name}, TYPE={contact.type}{opt}")
             w(f"{slave}, {master}")
+
+    periodic_nodes: dict[str, int] = {}
+    if cell is not None:
+        assert isinstance(mesh, HexMesh)
+        fix, springs = _periodic_anchor_nodes(mesh, cell)
+        periodic_nodes = {**ref_ids, "PBC_FIX": fix + 1}
+        out.extend(_periodic_lines(cell, ref_ids, fix))
+        if isinstance(step, PeriodicStep) and springs.size:
+            ks = step.spring_stiffness if step.spring_stiffness is not None else 1e-7 * E * radius
+            lines, eid = _spring_lines(springs, eid, ks)
+            out.extend(lines)
 
     fixed_sets: tuple[str, ...] = ()
     pulled_sets: tuple[str, ...] = ()
@@ -751,6 +954,29 @@ def write_inp(
             w("U")
         w("*END STEP")
 
+    elif isinstance(step, PeriodicStep):
+        assert cell is not None
+        load = step.load
+        fixed_sets, pulled_sets = ("PBC_FIX",), ("PBC_X1", "PBC_Y1")
+        inc0, period, inc_min, inc_max = step.increment or step.default_increment()
+        w(f"*STEP, NLGEOM, INC={int(step.max_increments)}")
+        w("*STATIC")
+        w(f"{_fmt(inc0)}, {_fmt(period)}, {_fmt(inc_min)}, {_fmt(inc_max)}")
+        w("*BOUNDARY")
+        w("PBC_FIX, 1, 3")
+        for (name, dof), value in step.prescribed(cell.periods).items():
+            w(f"{name}, {dof}, {dof}" + (f", {_fmt(value)}" if value else ""))
+        for name in REFERENCE_SETS:
+            w(f"*NODE PRINT, NSET={name}")
+            w("U")
+        for name in ("PBC_X1", "PBC_Y1", "PBC_FIX"):
+            w(f"*NODE PRINT, NSET={name}, TOTALS=ONLY")
+            w("RF")
+        if step.field_output:
+            w("*NODE FILE")
+            w("U")
+        w("*END STEP")
+
     text = "\n".join(out) + "\n"
     target_path = Path(path)
     try:
@@ -773,4 +999,5 @@ def write_inp(
         grip_nodes=(int(grips[0].size), int(grips[1].size)) if grips is not None else (0, 0),
         n_orientations=n_orient,
         step=step,
+        periodic_nodes=periodic_nodes,
     )

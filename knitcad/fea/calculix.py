@@ -38,6 +38,7 @@ __all__ = [
     "parse_dat_totals",
     "parse_sta",
     "read_frd_displacements",
+    "parse_dat_displacements",
 ]
 
 
@@ -119,6 +120,28 @@ def parse_dat_totals(text: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         ts.append(t)
         fs.append(f)
     return {k: (np.array(ts), np.array(fs).reshape(-1, 3)) for k, (ts, fs) in acc.items()}
+
+
+_NODAL_RE = re.compile(
+    r"displacements \(vx,vy,vz\) for set (\S+) and time\s+(\S+)\s*\n\s*\n?"
+    r"\s*(\d+)\s+(\S+)\s+(\S+)\s+(\S+)",
+    re.IGNORECASE,
+)
+
+
+def parse_dat_displacements(text: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Read printed displacements of one-node sets from a CalculiX ``.dat`` file.
+
+    Returns ``{set: (times (k,), displacement of the set's first node (k, 3))}``
+    from its ``displacements (vx,vy,vz) for set ... and time ...`` blocks
+    (``*NODE PRINT`` U), as the periodic decks print their reference nodes.
+    """
+    acc: dict[str, tuple[list[float], list[list[float]]]] = {}
+    for m in _NODAL_RE.finditer(text):
+        ts, us = acc.setdefault(m.group(1).upper(), ([], []))
+        ts.append(_float(m.group(2)))
+        us.append([_float(m.group(k)) for k in (4, 5, 6)])
+    return {k: (np.array(ts), np.array(us).reshape(-1, 3)) for k, (ts, us) in acc.items()}
 
 
 def parse_sta(text: str) -> list[tuple[int, int, int, float]]:

@@ -8,15 +8,16 @@ tension, n W for wale tension). The first point is the unloaded state (0, 0).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .._types import FloatArray
-from .abaqus import TensionStep
-from .calculix import CalculixResult
+from ..geometry.periodic import Periods
+from .abaqus import PeriodicStep, TensionStep
+from .calculix import CalculixResult, parse_dat_displacements
 
-__all__ = ["ForceStrainCurve", "tension_curve"]
+__all__ = ["ForceStrainCurve", "periodic_curve", "tension_curve"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,7 +37,11 @@ class ForceStrainCurve:
     balance : (k,) float
         |F_move + F_fix| along the load over the largest |F_move| (0 when the grips balance).
     load : str
-        The load case (``tension-course`` / ``tension-wale``).
+        The load case (``tension-course`` / ``tension-wale``, or a periodic
+        cell's ``strain-xx`` / ``strain-yy`` / ``strain-xy``).
+    free_strains : dict of str to (k,) float
+        A periodic cell: the macroscopic strains its load case leaves free
+        (``yy`` under ``strain-xx``...: the lateral contraction), at each point.
     """
 
     strain: FloatArray
@@ -45,6 +50,14 @@ class ForceStrainCurve:
     across: float
     balance: FloatArray
     load: str
+    free_strains: dict[str, FloatArray] = field(default_factory=dict)
+
+    @property
+    def initial_stiffness(self) -> float | None:
+        """The initial tangent stiffness, N/mm per unit strain: the secant over the first increment (None without one)."""
+        if self.strain.size < 2 or self.strain[1] <= 0:
+            return None
+        return float(self.force_per_width[1] / self.strain[1])
 
     @property
     def strain_reached(self) -> float:
@@ -77,6 +90,12 @@ class ForceStrainCurve:
             "force_rising": self.rising(),
             "force_rising_after_contact": self.rising_after_contact(),
             "max_grip_imbalance": float(self.balance.max()) if self.balance.size else 0.0,
+            "initial_tangent_stiffness_N_per_mm": self.initial_stiffness,
+            **(
+                {"free_strains": {k: [float(x) for x in v] for k, v in self.free_strains.items()}}
+                if self.free_strains
+                else {}
+            ),
         }
 
 
@@ -115,4 +134,59 @@ def tension_curve(result: CalculixResult, step: TensionStep) -> ForceStrainCurve
         across=step.across,
         balance=balance,
         load=step.load.value,
+    )
+
+
+def periodic_curve(result: CalculixResult, step: PeriodicStep, periods: Periods) -> ForceStrainCurve:
+    """The macroscopic stress-strain curve of a periodic cell from its reference nodes.
+
+    The stress is a reference node's reaction force over the cell's edge
+    length across it (N/mm, per unit width of fabric), the reaction being
+    the total constraint force of its equations
+    (:attr:`~knitcad.fea.abaqus.PeriodicStep.stress_component`). ``balance``
+    is the largest of the fixed node's reaction and the forces of the free
+    reference directions over the largest stress force (0 in equilibrium, as
+    it must be). The free
+    macroscopic strains are read from the reference nodes' displacements
+    (``*NODE PRINT`` U).
+
+    Parameters
+    ----------
+    result : CalculixResult
+        Complete or stopped early; only its converged increments are used.
+    step : PeriodicStep
+        The step the deck held.
+    periods : Periods
+        The cell's periods (its edge lengths).
+    """
+    ref, axis, across_name = step.stress_component
+    across = periods.y if across_name == "y" else periods.x
+    hist = result.history
+    if ref in hist:
+        t, f = hist[ref]
+        # What must vanish: the fixed node's reaction and the forces of the free reference directions.
+        rest = [np.linalg.norm(hist["PBC_FIX"][1], axis=1)] if "PBC_FIX" in hist else []
+        rest += [np.abs(hist[name][1][:, a]) for name, a in step.free_components if name in hist]
+        n = min([len(t), *(len(r) for r in rest)])
+        t, fm = t[:n], f[:n, axis]
+        ff = np.max([r[:n] for r in rest], axis=0) if rest else np.zeros(n)
+    else:
+        t = fm = ff = np.zeros(0)
+    scale = float(np.abs(fm).max()) if fm.size else 0.0
+    free: dict[str, FloatArray] = {}
+    disp = parse_dat_displacements(result.dat_path.read_text(errors="replace")) if result.dat_path.is_file() else {}
+    wanted = {"strain-xx": (("REF_Y", 1, "yy", periods.y), ("REF_Y", 0, "xy", periods.y)),
+              "strain-yy": (("REF_X", 0, "xx", periods.x), ("REF_Y", 0, "xy", periods.y))}.get(step.load.value, ())  # fmt: skip
+    for name, comp, label, length in wanted:
+        if name in disp:
+            u = disp[name][1][: t.size, comp] / length
+            free[label] = np.concatenate([[0.0], u])
+    return ForceStrainCurve(
+        strain=np.concatenate([[0.0], step.strain * t]),
+        force=np.concatenate([[0.0], fm]),
+        force_per_width=np.concatenate([[0.0], fm]) / across,
+        across=across,
+        balance=ff / scale if scale > 0 else np.zeros_like(ff),
+        load=step.load.value,
+        free_strains=free,
     )

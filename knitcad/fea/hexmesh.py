@@ -30,20 +30,25 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .._types import FloatArray
 from ..errors import MeshError, ParameterError
 from ..geometry.centreline import YarnPath
-from ..geometry.frames import rotation_minimizing_normals
+from ..geometry.frames import closed_normals, rotation_minimizing_normals
 from ..geometry.spline import bernstein, split_parameter
 from .courses import CourseMeshes
 from .hexquality import HEX8_FACES, HEX20_FACES, aspect_ratios, corner_scaled_jacobians, hex20_jacobians
 from .section import MIN_AROUND, SectionMesh, section_mesh
 
+if TYPE_CHECKING:
+    from .periodic import PeriodicPairs
+
 __all__ = [
     "HEX_ELEMENT_TYPES",
+    "Break",
     "HexCourseMesh",
     "HexMesh",
     "SweepSettings",
@@ -221,6 +226,9 @@ class HexMesh(CourseMeshes[HexCourseMesh]):
         The target station spacing used (mm).
     seconds : float
         Time the sweep took.
+    periodic : PeriodicPairs, optional
+        A periodic cell's mesh (:func:`knitcad.fea.periodic.mesh_periodic_cell`):
+        its node pairs on opposite faces; each course is then a piece of the cell.
     """
 
     nodes: FloatArray
@@ -230,6 +238,7 @@ class HexMesh(CourseMeshes[HexCourseMesh]):
     element_size: float
     seconds: float = 0.0
     stats: dict = field(default_factory=dict)
+    periodic: PeriodicPairs | None = None
 
     @property
     def element_type(self) -> str:
@@ -272,6 +281,10 @@ class _YarnSweep:
     length: float
     stations: FloatArray
     station_u: FloatArray
+    #: (k + 1,) int: first node of each main station's full section.
+    section_start: np.ndarray
+    #: (b,) int: the main station of each break.
+    break_stations: np.ndarray
 
 
 def _evaluate(bezier: FloatArray, u: FloatArray, order: int = 0) -> FloatArray:
@@ -303,7 +316,103 @@ def _limit_grading(s: FloatArray, h: FloatArray, g: float) -> FloatArray:
     return h
 
 
-def sweep_yarn(bezier: FloatArray, radius: float, settings: SweepSettings, section: SectionMesh) -> _YarnSweep:
+@dataclass(frozen=True)
+class Break:
+    """A station the sweep must place, where the yarn's mesh will be cut in two.
+
+    Attributes
+    ----------
+    u : float
+        Centreline parameter of the station (strictly inside the chain).
+    axis : int, optional
+        With an axis, the station's section lies in the plane
+        ``coordinate[axis] = centreline point's coordinate at u`` (a cell face
+        crossing the yarn obliquely) instead of the plane normal to the yarn:
+        every node of it is moved along the yarn onto that plane, keeping its
+        place in the section (so nodes on the circle stay on the tube), and
+        the sections either side are tilted part of the way, linearly to none
+        at :data:`TILT_BLEND` times the largest shift (at least 1.5 station
+        spacings) away.
+    """
+
+    u: float
+    axis: int | None = None
+
+
+#: How far either side of an oblique break the sections are tilted, in units
+#: of the largest shift of a node along the yarn at the break.
+TILT_BLEND = 3.0
+
+
+@dataclass(frozen=True, eq=False)
+class _Frames:
+    """The sweep's frame at any centreline parameter: exact centre and tangent, normals interpolated."""
+
+    bezier: FloatArray
+    u: FloatArray
+    normals: FloatArray
+    ud: FloatArray
+    sd: FloatArray
+
+    def at(self, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Centres, unit normals and binormals (q, 3) at parameters u (q,)."""
+        c = _evaluate(self.bezier, u, 0)
+        t = _evaluate(self.bezier, u, 1)
+        t /= np.linalg.norm(t, axis=1, keepdims=True)
+        n = np.stack([np.interp(u, self.u, self.normals[:, d]) for d in range(3)], axis=1)
+        n -= np.einsum("qd,qd->q", n, t)[:, None] * t
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        return c, n, np.cross(t, n)
+
+    def arc(self, u: FloatArray) -> FloatArray:
+        """Arc length at parameters u."""
+        return np.interp(u, self.ud, self.sd)
+
+    def param(self, s: FloatArray) -> FloatArray:
+        """Parameter at arc lengths s."""
+        return np.interp(s, self.sd, self.ud)
+
+
+def _onto_plane(frames: _Frames, u0: float, xy: FloatArray, axis: int) -> FloatArray:
+    """Move each section point onto the plane ``coordinate[axis] = centre(u0)[axis]`` along the yarn.
+
+    Returns the parameters (p,) at which each point ``xy`` (p, 2) of the
+    section, placed in the normal plane there, lies on the plane (secant
+    iterations from the tangent-line estimate).
+    """
+    value = float(_evaluate(frames.bezier, np.array([u0]), 0)[0, axis])
+    nodes = len(xy)
+
+    def f(u: FloatArray) -> FloatArray:
+        c, n, b = frames.at(u)
+        return (c + xy[:, 0:1] * n + xy[:, 1:2] * b)[:, axis] - value
+
+    u_a = np.full(nodes, u0)
+    f_a = f(u_a)
+    speed = float(_evaluate(frames.bezier, np.array([u0]), 1)[0, axis])
+    u_b = u0 - f_a / speed
+    f_b = f(u_b)
+    for _ in range(40):
+        done = np.abs(f_b) < 1e-13 * max(1.0, abs(value))
+        if done.all():
+            return u_b
+        den = np.where(done | (f_b == f_a), 1.0, f_b - f_a)
+        step = np.where(done | (f_b == f_a), 0.0, f_b * (u_b - u_a) / den)
+        u_a, f_a = u_b, f_b
+        u_b = u_b - step
+        f_b = f(u_b)
+    raise MeshError(f"mesh: a section could not be placed on the cut plane (residual {np.abs(f_b).max():.3g} mm)")
+
+
+def sweep_yarn(
+    bezier: FloatArray,
+    radius: float,
+    settings: SweepSettings,
+    section: SectionMesh,
+    *,
+    breaks: Sequence[Break] = (),
+    closed: bool = False,
+) -> _YarnSweep:
     """Sweep ``section`` along one centreline.
 
     Parameters
@@ -315,6 +424,14 @@ def sweep_yarn(bezier: FloatArray, radius: float, settings: SweepSettings, secti
     settings : SweepSettings
     section : SectionMesh
         Of ``settings.around`` and ``settings.order``.
+    breaks : sequence of Break
+        Stations to place exactly (stations are spaced evenly between them),
+        sorted by parameter; see :class:`Break` for oblique ones.
+    closed : bool
+        The centreline is one period of a periodic yarn (its last tangent is
+        its first): the frame is twisted evenly so that it closes
+        (:func:`~knitcad.geometry.frames.closed_normals`), and the last
+        section is the first one translated by the period exactly.
 
     Returns
     -------
@@ -335,10 +452,22 @@ def sweep_yarn(bezier: FloatArray, radius: float, settings: SweepSettings, secti
         _station_spacing(kappa, settings.spacing(radius), radius, settings.sag_bound(radius), order),
         settings.grading,
     )
-    # Equidistribute: a station wherever the integral of ds / h passes an integer (rescaled to fit).
+    # Equidistribute: a station wherever the integral of ds / h passes an integer (rescaled to fit),
+    # separately between consecutive breaks so that every break is a station.
     phi = np.concatenate([[0.0], np.cumsum(0.5 * (1 / h[1:] + 1 / h[:-1]) * np.diff(sd))])
-    ne = max(1, int(math.ceil(phi[-1] - 1e-9)))
-    s_st = np.interp(np.linspace(0.0, phi[-1], ne + 1), phi, sd)
+    bu = [0.0, *(float(b.u) for b in breaks), float(n_seg)]
+    if any(b1 <= b0 for b0, b1 in zip(bu[:-1], bu[1:])):
+        raise ParameterError(f"sweep breaks must be sorted and inside (0, {n_seg}), got {bu[1:-1]}")
+    phi_b = np.interp(np.interp(bu, ud, sd), sd, phi)
+    parts, break_main = [np.zeros(1)], []
+    for p0, p1 in zip(phi_b[:-1], phi_b[1:]):
+        k = max(1, int(math.ceil(p1 - p0 - 1e-9)))
+        parts.append(np.interp(np.linspace(p0, p1, k + 1), phi, sd)[1:])
+        break_main.append(sum(len(p) for p in parts) - 1)
+    s_st = np.concatenate(parts)
+    s_st[0] = 0.0
+    ne = s_st.size - 1
+    break_main = break_main[:-1]  # the last bound is the chain's end
     if order == 2:  # mid-stations at the arc-length midpoints
         s_all = np.empty(2 * ne + 1)
         s_all[0::2] = s_st
@@ -347,18 +476,48 @@ def sweep_yarn(bezier: FloatArray, radius: float, settings: SweepSettings, secti
         s_all = s_st
     u_all = np.interp(s_all, sd, ud)
     u_all[0], u_all[-1] = 0.0, float(n_seg)
+    for b, i in zip(breaks, break_main):
+        u_all[order * i] = float(b.u)
     # The frame along the union of the dense samples and the stations, so its accuracy does not depend on h.
     uu = np.union1d(ud, u_all)
     x = _evaluate(bez, uu, 0)
     t = _evaluate(bez, uu, 1)
     t /= np.linalg.norm(t, axis=1, keepdims=True)
     nrm = rotation_minimizing_normals(x, t)
+    if closed:
+        nrm = closed_normals(t, nrm, np.interp(uu, ud, sd))
     pos = np.searchsorted(uu, u_all)
     centre, tan, nor = x[pos], t[pos], nrm[pos]
     bin_ = np.cross(tan, nor)
     xy = section.xy * radius
+    # Oblique breaks: the parameter of every node of the stations they tilt, (stations, section nodes).
+    tilted: dict[int, FloatArray] = {}
+    if any(b.axis is not None for b in breaks):
+        frames = _Frames(bez, uu, nrm, ud, sd)
+        s_nodes = np.interp(u_all, ud, sd)
+        bound_s = [0.0, *(float(s_st[i]) for i in break_main), float(s_st[-1])]
+        for b, i in zip(breaks, break_main):
+            if b.axis is None:
+                continue
+            kc = order * i
+            u_cut = _onto_plane(frames, float(b.u), xy, b.axis)
+            shift = frames.arc(u_cut) - s_nodes[kc]
+            spacing = 0.5 * (s_st[i + 1] - s_st[i - 1])
+            blend = max(TILT_BLEND * float(np.abs(shift).max()), 1.5 * spacing)
+            at = break_main.index(i)
+            blend = min(blend, 0.45 * min(s_nodes[kc] - bound_s[at], bound_s[at + 2] - s_nodes[kc]))
+            tilted[kc] = u_cut
+            for k in range(s_all.size):
+                d = abs(s_all[k] - s_nodes[kc])
+                if k != kc and d < blend:
+                    if k in tilted:
+                        raise MeshError("mesh: two oblique cuts are too close to tilt their sections apart")
+                    tilted[k] = frames.param(s_all[k] + (1.0 - d / blend) * shift)
 
     def place(k: int, rows: np.ndarray | slice) -> FloatArray:
+        if k in tilted:
+            c, n, b = frames.at(tilted[k][rows])
+            return c + xy[rows, 0:1] * n + xy[rows, 1:2] * b
         return centre[k] + xy[rows, 0:1] * nor[k] + xy[rows, 1:2] * bin_[k]
 
     q, ns = section.quads, section.n_nodes
@@ -367,6 +526,7 @@ def sweep_yarn(bezier: FloatArray, radius: float, settings: SweepSettings, secti
         nodes = np.concatenate([place(k, slice(None)) for k in range(ne + 1)])
         elements = np.concatenate([np.concatenate([q + i * ns, q + (i + 1) * ns], axis=1) for i in range(ne)])
         caps = (np.arange(ns), np.arange(ns) + ne * ns)
+        block = np.arange(ne + 1) * ns
         frames_t = 0.5 * (tan[:-1] + tan[1:])
         frames_n = nor[:-1] + nor[1:]
     else:
@@ -390,7 +550,19 @@ def sweep_yarn(bezier: FloatArray, radius: float, settings: SweepSettings, secti
             ]
         )
         caps = (np.arange(ns) + full[0], np.arange(ns) + full[ne])
+        block = full
         frames_t, frames_n = tan[1::2], nor[1::2]
+    if closed:
+        # One period of a periodic yarn: the last section is the first, translated.
+        period = bez[-1, 3] - bez[0, 0]
+        last = slice(int(block[ne]), int(block[ne]) + ns)
+        miss = float(np.abs(nodes[last] - nodes[:ns] - period).max())
+        if miss > 1e-6 * radius:
+            raise MeshError(
+                f"mesh: the periodic yarn's end section misses its start one period on by {miss:.3g} mm; "
+                "its end tangents differ"
+            )
+        nodes[last] = nodes[:ns] + period
     frames_t = frames_t / np.linalg.norm(frames_t, axis=1, keepdims=True)
     frames_n = frames_n - np.einsum("qd,qd->q", frames_n, frames_t)[:, None] * frames_t
     frames_n /= np.linalg.norm(frames_n, axis=1, keepdims=True)
@@ -408,6 +580,54 @@ def sweep_yarn(bezier: FloatArray, radius: float, settings: SweepSettings, secti
         length=float(sd[-1]),
         stations=s_st,
         station_u=u_all,
+        section_start=np.asarray(block, dtype=np.int64),
+        break_stations=np.asarray(break_main, dtype=np.int64),
+    )
+
+
+def checked_course(
+    name: str, index: int, y: _YarnSweep, offset: int, radius: float, settings: SweepSettings
+) -> HexCourseMesh:
+    """Check every element of one swept yarn and return it as a course of a fabric's mesh.
+
+    ``offset`` is the index of the yarn's first node in the fabric's node array.
+
+    Raises
+    ------
+    MeshError
+        An element has a non-positive Jacobian (at a corner, or for 20-node
+        elements at any of 27 points).
+    """
+    sj = corner_scaled_jacobians(y.nodes, y.elements)
+    ratio = 1.0
+    if settings.order == 2:
+        det = hex20_jacobians(y.nodes, y.elements)
+        bad = int(np.sum(det.min(axis=1) <= 0.0))
+        ratio = float((det.min(axis=1) / det.max(axis=1)).min())
+    else:
+        bad = int(np.sum(sj <= 0.0))
+    if bad or sj.min() <= 0.0:
+        raise MeshError(
+            f"mesh: {name} has {max(bad, int(np.sum(sj <= 0)))} elements with a non-positive Jacobian "
+            f"(min scaled Jacobian {sj.min():.3g}); use a smaller --element-size or more elements around"
+        )
+    ar = aspect_ratios(y.nodes, y.elements)
+    spacing = np.diff(y.stations)
+    return HexCourseMesh(
+        name=name,
+        index=index,
+        elements=y.elements + offset,
+        boundary_faces=y.boundary_faces,
+        cap_nodes=(y.cap_nodes[0] + offset, y.cap_nodes[1] + offset),
+        frames=y.frames,
+        slab=y.slab,
+        radius=float(radius),
+        length=y.length,
+        station_spacing=(float(spacing.min()), float(spacing.max())),
+        min_scaled_jacobian=float(sj.min()),
+        max_aspect_ratio=float(ar.max()),
+        min_jacobian_ratio=ratio,
+        station_u=y.station_u,
     )
 
 
@@ -450,39 +670,7 @@ def mesh_centrelines(
     offset = 0
     for k, path in enumerate(centrelines):
         y = sweep_yarn(path.bezier, radius, settings, section)
-        sj = corner_scaled_jacobians(y.nodes, y.elements)
-        ratio = 1.0
-        if settings.order == 2:
-            det = hex20_jacobians(y.nodes, y.elements)
-            bad = int(np.sum(det.min(axis=1) <= 0.0))
-            ratio = float((det.min(axis=1) / det.max(axis=1)).min())
-        else:
-            bad = int(np.sum(sj <= 0.0))
-        if bad or sj.min() <= 0.0:
-            raise MeshError(
-                f"mesh: {path.name} has {max(bad, int(np.sum(sj <= 0)))} elements with a non-positive Jacobian "
-                f"(min scaled Jacobian {sj.min():.3g}); use a smaller --element-size or more elements around"
-            )
-        ar = aspect_ratios(y.nodes, y.elements)
-        spacing = np.diff(y.stations)
-        courses.append(
-            HexCourseMesh(
-                name=path.name,
-                index=k,
-                elements=y.elements + offset,
-                boundary_faces=y.boundary_faces,
-                cap_nodes=(y.cap_nodes[0] + offset, y.cap_nodes[1] + offset),
-                frames=y.frames,
-                slab=y.slab,
-                radius=float(radius),
-                length=y.length,
-                station_spacing=(float(spacing.min()), float(spacing.max())),
-                min_scaled_jacobian=float(sj.min()),
-                max_aspect_ratio=float(ar.max()),
-                min_jacobian_ratio=ratio,
-                station_u=y.station_u,
-            )
-        )
+        courses.append(checked_course(path.name, k, y, offset, radius, settings))
         all_nodes.append(y.nodes)
         offset += y.nodes.shape[0]
     nodes = np.concatenate(all_nodes)

@@ -27,13 +27,14 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..geometry.centreline import YarnPath
-from ..io.curve import plot_curve, write_curve_csv
+from ..io.curve import PERIODIC_CSV_HEADER, plot_curve, write_curve_csv
 from ..params import FabricParams
 from .abaqus import (
     ContactSettings,
     DeckSummary,
     LoadCase,
     Material,
+    PeriodicStep,
     SolidMesh,
     StaticStep,
     TensionStep,
@@ -41,8 +42,9 @@ from .abaqus import (
     write_inp,
 )
 from .calculix import CalculixError, CalculixResult, read_frd_displacements, run_calculix
-from .curve import ForceStrainCurve, tension_curve
+from .curve import ForceStrainCurve, periodic_curve, tension_curve
 from .hexmesh import HEX_ELEMENT_TYPES, HexMesh, SweepSettings, mesh_centrelines
+from .periodic import CellInput, cell_contact_pairs, mesh_periodic_cell, piece_samples
 from .section import MIN_AROUND
 
 __all__ = ["ElementFamily", "MeshOptions", "MeshRun", "SolveStopped", "mesh_fabric", "DECK_NAME"]
@@ -77,9 +79,10 @@ class MeshOptions:
         Hexahedra: station spacing (default 2R for C3D20/C3D20R, R for 8-node);
         tetrahedra: maximum size (default R / 2). mm.
     load : LoadCase
-        ``small`` (default), ``tension-course``, ``tension-wale`` or ``none``.
+        ``small`` (default), ``tension-course``, ``tension-wale`` or ``none``;
+        a periodic cell: ``strain-xx``, ``strain-yy``, ``strain-xy`` (or ``none``).
     strain : float
-        Tension tests: nominal strain at the end of the step (default 0.01).
+        Tension tests and periodic cells: nominal (macroscopic) strain at the end of the step (default 0.01).
     friction : float
         Coulomb coefficient (default 0.2; 0 = frictionless).
     material : Material or TransverselyIsotropic
@@ -160,6 +163,8 @@ class MeshOptions:
             raise ParameterError(f"strain is a fraction (0.05 = 5 %), must be below 1, got {self.strain!r}")
         if not (isinstance(self.friction, (int, float)) and math.isfinite(self.friction) and self.friction >= 0):
             raise ParameterError(f"friction must be a number >= 0, got {self.friction!r}")
+        if self.load.is_periodic and self.elements != "hex":
+            raise ParameterError("a periodic cell is meshed with hexahedra only (--elements hex)")
         if self.run_ccx and self.load is LoadCase.NONE:
             raise ParameterError("--run-ccx with --load none: the deck has no step, so there is nothing to solve")
         if isinstance(self.material, TransverselyIsotropic) and self.elements != "hex":
@@ -256,6 +261,12 @@ class MeshRun:
         if isinstance(d.step, TensionStep):
             out["strain"] = d.step.strain
             out["grip_nodes"] = list(d.grip_nodes)
+        if isinstance(m, HexMesh) and m.periodic is not None:
+            out["periodic"] = {**m.periodic.as_dict(), "nodes": dict(d.periodic_nodes)}
+            out["courses_are"] = "pieces of the periodic cell"
+        if isinstance(d.step, PeriodicStep):
+            out["strain"] = d.step.strain
+            out["prescribed"] = {f"{k[0]}.u{k[1]}": v for k, v in d.step.prescribed(m.periodic.periods).items()}  # type: ignore[union-attr]
         return out
 
     def calculix_section(self) -> dict[str, Any]:
@@ -319,6 +330,7 @@ def mesh_fabric(
     step_file: Callable[[], Path] | None = None,
     title: str = "",
     progress: Callable[[str, int, int], None] | None = None,
+    cell: CellInput | None = None,
 ) -> MeshRun:
     """Mesh the yarns, write the deck and ``mesh.vtu``, and optionally solve.
 
@@ -341,6 +353,11 @@ def mesh_fabric(
         Names the fabric in the deck heading and the plot.
     progress : callable, optional
         ``progress(stage, done, total)`` for ``mesh`` and ``calculix``.
+    cell : CellInput, optional
+        A periodic cell: its yarns are meshed piece by piece with conformal cut
+        faces (:func:`~knitcad.fea.periodic.mesh_periodic_cell`), the contact
+        pairs are those of its designed contacts (``contact_pairs`` is not
+        used), and the load is a macroscopic strain (:class:`~knitcad.fea.abaqus.PeriodicStep`).
 
     Returns
     -------
@@ -365,7 +382,20 @@ def mesh_fabric(
     tick("mesh", 0, 1)
     t0 = time.perf_counter()
     mesh: SolidMesh
-    if options.elements == "hex":
+    if cell is not None and not (options.load.is_periodic or options.load is LoadCase.NONE):
+        raise ParameterError(
+            f"a periodic cell takes --load strain-xx, strain-yy or strain-xy (or none), not {options.load.value}: "
+            "the free-edge load cases do not combine with --periodic"
+        )
+    if cell is None and options.load.is_periodic:
+        raise ParameterError(f"--load {options.load.value} needs a periodic cell: build the fabric with --periodic")
+    samples = [_centreline_samples(c) for c in centrelines]
+    if cell is not None:
+        mesh = mesh_periodic_cell(cell.fabric, cell.box, R, options.sweep_settings())
+        contact_pairs = cell_contact_pairs(cell, R)
+        samples = piece_samples(cell)
+        adjust = None
+    elif options.elements == "hex":
         mesh = mesh_centrelines(centrelines, R, options.sweep_settings())
         adjust = None  # quadratic faces keep the designed gap; see the README
     else:
@@ -381,8 +411,10 @@ def mesh_fabric(
     mesh_seconds = time.perf_counter() - t0
     tick("mesh", 1, 1)
 
-    step: StaticStep | TensionStep | None
-    if options.load is LoadCase.SMALL:
+    step: StaticStep | TensionStep | PeriodicStep | None
+    if options.load.is_periodic:
+        step = PeriodicStep(load=options.load, strain=options.strain, increment=options.increment)
+    elif options.load is LoadCase.SMALL:
         step = StaticStep(displacement=options.displacement if options.displacement is not None else R / 4)
     elif options.load.is_tension:
         step = TensionStep(
@@ -409,8 +441,9 @@ def mesh_fabric(
         contact=contact,
         step=step,
         gap=params.contact_gap,
-        heading=f"knitcad {title}: {len(centrelines)} courses, {mesh.element_type}, load {options.load.value}",
-        centrelines=[_centreline_samples(c) for c in centrelines],
+        heading=f"knitcad {title}: {len(mesh.courses)} {'pieces' if cell else 'courses'}, {mesh.element_type}, "
+        f"load {options.load.value}",
+        centrelines=samples,
     )
     from .vtu import write_vtu
 
@@ -442,6 +475,30 @@ def mesh_fabric(
             curve.force,
             across=curve.across,
             title=f"knitcad {title}: {step.load.value}, {mesh.element_type}",
+        )
+    elif isinstance(step, PeriodicStep):
+        assert cell is not None
+        curve = periodic_curve(res, step, cell.box.periods)
+        files["curve.csv"] = write_curve_csv(
+            out / "curve.csv",
+            curve.strain,
+            curve.force,
+            curve.force_per_width,
+            header=PERIODIC_CSV_HEADER,
+            extra={f"strain_{k}": v for k, v in curve.free_strains.items()},
+        )
+        component = step.load.value.split("-")[1]
+        files["curve.png"] = plot_curve(
+            out / "curve.png",
+            curve.strain,
+            curve.force,
+            across=curve.across,
+            title=f"knitcad {title}, periodic cell: {step.load.value}, {mesh.element_type}",
+            labels=(
+                f"macroscopic strain {component} (%)",
+                "reference-node reaction (N)",
+                f"macroscopic stress N_{component} (N/mm)",
+            ),
         )
     run = MeshRun(
         options=options, mesh=mesh, deck=deck, files=files, mesh_seconds=mesh_seconds, calculix=res, curve=curve

@@ -138,3 +138,36 @@ def chain_frames(points: FloatArray, tangents: FloatArray, chain_start: FloatArr
     first = np.flatnonzero(starts)
     theta = total - total[first][chain]
     return _rotate_about(T, N, np.repeat(theta[:, None], m, axis=1))
+
+
+def closed_normals(tangents: FloatArray, normals: FloatArray, arc_length: FloatArray) -> FloatArray:
+    """Twist a rotation-minimizing frame of a periodic curve so that it closes.
+
+    Along one period of a closed or periodic curve the rotation-minimizing
+    frame comes back turned by the curve's total torsion angle. This spreads
+    the correcting rotation about the tangent evenly over the arc length, so
+    that the last normal equals the first one (the last tangent must equal
+    the first: one period of a periodic curve).
+
+    Parameters
+    ----------
+    tangents : (m, 3) float
+        Unit tangents at the samples; ``tangents[-1]`` equals ``tangents[0]``.
+    normals : (m, 3) float
+        Rotation-minimizing normals at the samples.
+    arc_length : (m,) float
+        Arc length at the samples, increasing from 0.
+
+    Returns
+    -------
+    (m, 3) float
+        Unit normals, orthogonal to their tangents, with ``[-1]`` equal to ``[0]``
+        to rounding.
+    """
+    T = np.asarray(tangents, dtype=float)
+    N = np.asarray(normals, dtype=float)
+    s = np.asarray(arc_length, dtype=float)
+    first = N[0] - float(N[0] @ T[-1]) * T[-1]
+    first /= np.linalg.norm(first)
+    total = float(_angle_about(T[-1:], N[-1:], first[None])[0])
+    return _rotate_about(T, N, total * (s - s[0]) / (s[-1] - s[0]))

@@ -15,22 +15,48 @@ import numpy as np
 from .._types import FloatArray
 from .atomic import atomic_write, write_text
 
-__all__ = ["write_curve_csv", "plot_curve"]
+__all__ = ["CSV_HEADER", "PERIODIC_CSV_HEADER", "write_curve_csv", "plot_curve"]
 
 #: The CSV header (units in the names).
 CSV_HEADER = "strain,force_N,force_per_width_N_per_mm"
 
 
+#: The header of a periodic cell's curve: the reference node's reaction and the macroscopic stress.
+PERIODIC_CSV_HEADER = "strain,reaction_force_N,stress_N_per_mm"
+
+
 def write_curve_csv(
-    path: str | os.PathLike[str], strain: FloatArray, force: FloatArray, force_per_width: FloatArray
+    path: str | os.PathLike[str],
+    strain: FloatArray,
+    force: FloatArray,
+    force_per_width: FloatArray,
+    *,
+    header: str = CSV_HEADER,
+    extra: dict[str, FloatArray] | None = None,
 ) -> Path:
-    """Write ``strain, force_N, force_per_width_N_per_mm`` rows (k,) each; return the path."""
-    rows = [CSV_HEADER] + [f"{s:.8g},{f:.8g},{w:.8g}" for s, f, w in zip(strain, force, force_per_width)]
+    """Write ``strain, force_N, force_per_width_N_per_mm`` rows (k,) each; return the path.
+
+    ``header`` names the three columns; ``extra`` adds columns (name -> (k,) values).
+    """
+    extra = extra or {}
+    cols = [
+        np.asarray(strain),
+        np.asarray(force),
+        np.asarray(force_per_width),
+        *(np.asarray(v) for v in extra.values()),
+    ]
+    rows = [",".join([header, *extra])] + [",".join(f"{c[i]:.8g}" for c in cols) for i in range(len(cols[0]))]
     return write_text(path, "\n".join(rows) + "\n")
 
 
 def plot_curve(
-    path: str | os.PathLike[str], strain: FloatArray, force: FloatArray, *, across: float, title: str
+    path: str | os.PathLike[str],
+    strain: FloatArray,
+    force: FloatArray,
+    *,
+    across: float,
+    title: str,
+    labels: tuple[str, str, str] = ("nominal strain (%)", "grip force (N)", "force per unit width (N/mm)"),
 ) -> Path:
     """Draw force (N, left axis) and force per unit width (N/mm, right axis) over nominal strain (%).
 
@@ -44,6 +70,8 @@ def plot_curve(
         Extent across the load (mm) for the second axis.
     title : str
         Plot title (pattern and load case).
+    labels : (3,) str
+        The x axis, the left and the right axis labels.
     """
     import matplotlib
 
@@ -53,8 +81,8 @@ def plot_curve(
     fig, ax = plt.subplots(figsize=(6.0, 4.2), dpi=120)
     try:
         ax.plot(100.0 * np.asarray(strain), force, "o-", ms=3, color="tab:blue")
-        ax.set_xlabel("nominal strain (%)")
-        ax.set_ylabel("grip force (N)")
+        ax.set_xlabel(labels[0])
+        ax.set_ylabel(labels[1])
         ax.grid(True, alpha=0.3)
         ax.set_xlim(left=0.0)
         ax.set_ylim(bottom=min(0.0, float(np.min(force))) if len(force) else 0.0)
@@ -66,7 +94,7 @@ def plot_curve(
             return np.asarray(w) * across
 
         right = ax.secondary_yaxis("right", functions=(to_width, to_force))
-        right.set_ylabel("force per unit width (N/mm)")
+        right.set_ylabel(labels[2])
         ax.set_title(title, fontsize=10)
         fig.tight_layout()
         atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"), suffix=".png")

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from knitcad.cli import main
 from knitcad.io.report import read_report
 
@@ -41,13 +43,49 @@ def test_build_periodic_json_only_needs_no_cad_kernel(tmp_path: Path) -> None:
     assert len(doc["courses"]) == 1 and len(doc["courses"][0]["bezier_segments"]) == 32
 
 
-def test_a_periodic_cell_is_not_meshed_as_a_free_fabric(tmp_path: Path) -> None:
+def test_a_periodic_cell_is_not_meshed_with_free_edge_loads(tmp_path: Path) -> None:
     import pytest
 
     import knitcad
 
     cell = knitcad.build("jersey:1x1", periodic=True)
     out = tmp_path / "fea"
-    with pytest.raises(knitcad.UsageError, match="periodic cell cannot be meshed yet"):
-        cell.mesh(out)
-    assert not out.exists() or not any(out.iterdir())
+    with pytest.raises(knitcad.ParameterError, match="do not combine with --periodic"):
+        cell.mesh(out, load="tension-course")
+    assert not out.exists()
+    free = knitcad.build("jersey:1x1")
+    with pytest.raises(knitcad.ParameterError, match="needs a periodic cell"):
+        free.mesh(out, load="strain-xx")
+    assert not out.exists()
+
+
+def test_mesh_periodic_writes_the_deck_and_its_pairs(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "cell"
+    assert main(["mesh", "jersey:1x1", "--periodic", "--load", "strain-yy", "--strain", "0.02", "--out", str(out),
+                 "--quiet"]) == 0  # fmt: skip
+    assert sorted(p.name for p in out.iterdir()) == ["fabric.inp", "mesh.vtu", "report.json"]
+    rep = read_report(out / "report.json")
+    mesh = rep["mesh"]
+    assert mesh["load"] == "strain-yy" and mesh["strain"] == 0.02
+    assert mesh["periodic"]["max_mismatch"] <= 1e-9
+    assert mesh["prescribed"]["REF_Y.u2"] == 0.02 * 12.8
+    assert mesh["periodic"]["x_pairs"] > 0 and mesh["periodic"]["y_pairs"] > 0
+    deck = (out / "fabric.inp").read_text()
+    n_pairs = mesh["periodic"]["x_pairs"] + mesh["periodic"]["y_pairs"]
+    assert deck.count("*EQUATION") == 3 * n_pairs
+    assert "*NSET, NSET=REF_X" in deck and "REF_Y, 2, 2, 0.256" in deck
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--periodic", "--load", "tension-course"], "does not combine with --periodic"),
+        (["--load", "strain-xx"], "add --periodic"),
+        (["--periodic", "--elements", "tet"], "hexahedra only"),
+    ],
+)
+def test_mesh_periodic_bad_combinations_exit_2(tmp_path: Path, capsys, argv: list[str], message: str) -> None:
+    out = tmp_path / "bad"
+    assert main(["mesh", "k", *argv, "--out", str(out)]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
