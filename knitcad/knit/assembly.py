@@ -206,3 +206,54 @@ def tiling(fabric: FabricCentrelines, tiles: int = 3) -> FabricCentrelines:
             )
     rows = [row * tiles for row in fabric.pattern.rows] * tiles
     return FabricCentrelines(pattern=Pattern(tuple(rows)), params=fabric.params, courses=tuple(courses))
+
+
+def _periodic_fabric(pattern: Pattern, fabric: FabricCentrelines, polygons: list[FloatArray]) -> FabricCentrelines:
+    """A periodic fabric of ``pattern`` (one repeat) with the given course polygons and ``fabric``'s parameters."""
+    p = fabric.params
+    breaks = stitch_breaks(pattern.n_cols)
+    courses = tuple(YarnPath(course_name(j), j, poly, breaks) for j, poly in enumerate(polygons))
+    periods = Periods(pattern.n_cols * p.wale_spacing, pattern.n_rows * p.course_spacing)
+    return FabricCentrelines(pattern=pattern, params=p, courses=courses, cells=fabric.cells, periods=periods)
+
+
+def repeat_periodic(fabric: FabricCentrelines, nx: int, ny: int) -> FabricCentrelines:
+    """The periodic fabric whose repeat is ``fabric``'s repeated ``nx`` x ``ny`` times: the same centrelines.
+
+    Course ``j + b m`` is course ``j`` translated by ``b`` Y periods, its
+    period repeated ``nx`` times along X (node layout as :func:`course_polygon`
+    gives the larger repeat).
+
+    Raises
+    ------
+    ValueError
+        The fabric is not periodic.
+    """
+    periods = fabric.periods
+    if periods is None:
+        raise ValueError("only a periodic fabric repeats")
+    polygons = []
+    for b in range(ny):
+        for poly in fabric.polygons:
+            inner = poly[1:-2]
+            parts = [inner + periods.vector(a, b) for a in range(nx)]
+            polygons.append(
+                np.concatenate([poly[:1] + periods.vector(0, b), *parts, poly[1:3] + periods.vector(nx, b)])
+            )
+    return _periodic_fabric(fabric.pattern.repeated(nx, ny), fabric, polygons)
+
+
+def periodic_part(fabric: FabricCentrelines, pattern: Pattern) -> FabricCentrelines:
+    """The periodic fabric of ``pattern``, a smaller repeat, cut from ``fabric``: its first columns and rows.
+
+    The inverse of :func:`repeat_periodic` where ``fabric`` does repeat
+    ``pattern`` (the caller checks that it does, e.g. by repeating the part back).
+    """
+    p = fabric.params
+    n = pattern.n_cols
+    period = np.array([n * p.wale_spacing, 0.0, 0.0])
+    polygons = []
+    for poly in fabric.polygons[: pattern.n_rows]:
+        inner = poly[1 : 1 + NODES_PER_STITCH * n]
+        polygons.append(np.concatenate([inner[-1:] - period, inner, inner[:2] + period]))
+    return _periodic_fabric(pattern, fabric, polygons)

@@ -214,6 +214,32 @@ class Pattern:
             for i, s in enumerate(row):
                 yield i, j, s
 
+    def repeated(self, nx: int, ny: int) -> Pattern:
+        """Return the pattern tiled ``nx`` times along the courses and ``ny`` times up the wales.
+
+        ``"pk;kp".repeated(2, 1)`` is ``"pkpk;kpkp"``: the same fabric as a
+        larger repeat (a periodic cell of either relaxes to the same shape).
+        The result names no preset.
+        """
+        if nx < 1 or ny < 1:
+            raise PatternError(f"a pattern repeats a positive number of times, got {nx} x {ny}")
+        return Pattern(tuple(row * nx for row in self.rows) * ny)
+
+    def smallest_repeat(self) -> tuple[Pattern, int, int]:
+        """Return the smallest rectangular repeat of the pattern and how often it repeats.
+
+        ``(p, nx, ny)`` with ``p.repeated(nx, ny) == self`` and ``p`` as small
+        as possible (its columns and rows are the pattern's first ones):
+        ``"kk;kk"`` gives ``("k", 2, 2)``. A pattern that repeats in no
+        smaller rectangle gives itself, ``(self, 1, 1)``.
+        """
+        n, m = self.n_cols, self.n_rows
+        nc = next(c for c in range(1, n + 1) if n % c == 0 and all(row == row[:c] * (n // c) for row in self.rows))
+        mr = next(r for r in range(1, m + 1) if m % r == 0 and self.rows == self.rows[:r] * (m // r))
+        if (nc, mr) == (n, m):
+            return self, 1, 1
+        return Pattern(tuple(row[:nc] for row in self.rows[:mr])), n // nc, m // mr
+
     # -- text ---------------------------------------------------------------
     def to_string(self) -> str:
         """Canonical literal: lowercase, ``;`` between rows, bottom row first."""

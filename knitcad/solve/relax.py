@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -27,7 +27,16 @@ from .._types import FloatArray
 from ..geometry.centreline import course_name
 from ..geometry.curveset import CurvePiece, CurveSet, LengthGroup
 from ..geometry.periodic import PeriodicCurveSet, with_images
-from ..knit.assembly import APEX, NECK_LEFT, NECK_RIGHT, NODES_PER_STITCH, SINKER, FabricCentrelines
+from ..knit.assembly import (
+    APEX,
+    NECK_LEFT,
+    NECK_RIGHT,
+    NODES_PER_STITCH,
+    SINKER,
+    FabricCentrelines,
+    periodic_part,
+    repeat_periodic,
+)
 from ..params import DEFAULT_TOLERANCES, Tolerances
 from .energy import (
     DEFAULT_WEIGHTS,
@@ -233,12 +242,12 @@ RELAX_OPTIONS = {"ftol": 1e-9, "maxiter": 4000}
 #: contacts have settled is done (see relax_fabric).
 STATIONARY = 1e-4
 #: The same for a periodic cell, and its further L-BFGS-B settings: by
-#: default those of any fabric. The relaxed shape of a cell then depends on
-#: the optimizer's path, which rounding makes differ between a cell and a
-#: repeat of it (README, "Periodic cells"); tighter values (1e-9 and
-#: ``{"ftol": 1e-13, "maxiter": 20000}``) bring jersey 1 x 1 and 2 x 2 within
-#: 0.007 R of each other, at 10 to 40 times the cost, and the paper's 4 x 4
-#: and 8 x 8 within 0.18 R (10 minutes).
+#: default those of any fabric. The run then stops well short of the
+#: minimum (jersey 1 x 1: F 12 % above it, the legs 2.4 R from it), where
+#: the legs still slide slowly in X; full convergence costs 50 times more
+#: for jersey and minutes for the paper's 4 x 4 (README, "Repeats of one
+#: fabric"). A larger repeat of a cell is relaxed as the cell (see
+#: relax_fabric), so it does not matter to the agreement between sizes.
 PERIODIC_STATIONARY = STATIONARY
 PERIODIC_OPTIONS: dict[str, float] = {}
 
@@ -259,9 +268,67 @@ def _scaled(fun: Callable[..., tuple[Any, ...]], scale: float) -> Callable[[Floa
 
 
 def relax_fabric(
+    fabric: FabricCentrelines,
+    weights: EnergyWeights = DEFAULT_WEIGHTS,
+    tolerances: Tolerances = DEFAULT_TOLERANCES,
+    smallest_repeat: bool = True,
+) -> RelaxResult:
+    """Minimize the cost function over the assembled fabric's control points.
+
+    A periodic fabric whose pattern repeats in a smaller rectangle (jersey
+    2 x 2 is jersey 1 x 1 four times; the paper's 8 x 8 its 4 x 4) and
+    whose start does too is relaxed as that smallest repeat, then repeated:
+    cells of one fabric at any repeat size then relax to the same
+    centrelines (to rounding), and the larger ones cost no more than the
+    smallest. Relaxed as a whole, an optimizer path on the larger cell
+    drifts from the repeated path of the smaller by rounding (1e-13 R at the
+    start, 1e-3 R after 20 iterations for jersey), and where the run stops
+    depends on that path (``scripts/periodic_repeats.py``). The minimum of
+    the smallest repeat is a stationary point of the larger one (by
+    symmetry); that it is also the larger one's minimum was checked by
+    relaxing jersey 2 x 2 as a whole to full convergence (within 6e-4 R of
+    1 x 1 repeated), not by a proof: a larger repeat could buckle into a
+    lower state that breaks the smaller period, which this does not seek.
+    ``smallest_repeat=False`` relaxes the cell as a whole.
+    """
+    if fabric.periodic and smallest_repeat:
+        part, nx, ny = fabric.pattern.smallest_repeat()
+        if (nx, ny) != (1, 1):
+            small = periodic_part(fabric, part)
+            back = repeat_periodic(small, nx, ny).polygons
+            tol = 1e-9 * fabric.params.wale_spacing
+            if all(np.abs(a - b).max() <= tol for a, b in zip(back, fabric.polygons)):
+                return _repeated(_relax(small, weights, tolerances), fabric, nx, ny)
+    return _relax(fabric, weights, tolerances)
+
+
+def _repeated(res: RelaxResult, fabric: FabricCentrelines, nx: int, ny: int) -> RelaxResult:
+    """The relaxation of the smallest repeat ``res`` as that of ``fabric``, its ``nx`` x ``ny`` repeat.
+
+    F of a repeat is F of the cell times the copies, each interaction being
+    counted once in either (``tests/solve/test_periodic_relax.py``); so are
+    the free variables and the contacts (every stitch has the same).
+    """
+    k = nx * ny
+    polygons = list(repeat_periodic(res.centrelines, nx, ny).polygons)
+
+    def times(e: EnergyTerms) -> EnergyTerms:
+        return EnergyTerms(**{f.name: k * getattr(e, f.name) for f in fields(e)})
+
+    return replace(
+        res,
+        centrelines=fabric.with_polygons(polygons),
+        energy=times(res.energy),
+        initial_energy=times(res.initial_energy),
+        n_free=k * res.n_free,
+        n_contacts=k * res.n_contacts,
+    )
+
+
+def _relax(
     fabric: FabricCentrelines, weights: EnergyWeights = DEFAULT_WEIGHTS, tolerances: Tolerances = DEFAULT_TOLERANCES
 ) -> RelaxResult:
-    """Minimize the cost function over the assembled fabric's control points."""
+    """Minimize the cost function over the fabric's control points, as given."""
     t0 = time.perf_counter()
     # Contacts held four times stiffer than in the cells: on the whole fabric,
     # locked nodes and the edges leave some contacts fewer ways to close, and a

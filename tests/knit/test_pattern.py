@@ -430,3 +430,27 @@ def test_resolve_errors(spec, fragments):
         resolve_pattern(spec)
     for fragment in fragments:
         assert fragment in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "part", "nx", "ny"),
+    [
+        ("kk;kk", "k", 2, 2),
+        ("kpkp;pkpk", "kp;pk", 2, 1),
+        ("kp;kp;kp", "kp", 1, 3),
+        ("pppk;ppkp;pkpp;kpkp", "pppk;ppkp;pkpp;kpkp", 1, 1),
+        ("kkp;kpp", "kkp;kpp", 1, 1),
+    ],
+)
+def test_smallest_repeat_repeats_back(text: str, part: str, nx: int, ny: int) -> None:
+    pat = parse_pattern(text)
+    small, kx, ky = pat.smallest_repeat()
+    assert (small.to_string(), kx, ky) == (part, nx, ny)
+    assert small.repeated(kx, ky) == pat
+
+
+def test_repeated_tiles_rows_and_columns() -> None:
+    assert parse_pattern("pk;kp").repeated(2, 1).to_string() == "pkpk;kpkp"
+    assert preset("paper").repeated(2, 2).n_cols == 8
+    with pytest.raises(PatternError):
+        parse_pattern("k").repeated(0, 1)

@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 
 import knitcad
-from knitcad.knit.assembly import APEX, NODES_PER_STITCH, SINKER, assemble
+from knitcad.knit.assembly import APEX, NODES_PER_STITCH, SINKER, assemble, repeat_periodic
 from knitcad.knit.pattern import parse_pattern
 from knitcad.params import DEFAULT_TOLERANCES, FabricParams
+from knitcad.solve import relax
 from knitcad.solve.energy import DEFAULT_WEIGHTS, energy_function
-from knitcad.solve.relax import fabric_problem
+from knitcad.solve.relax import fabric_problem, relax_fabric
 
 PARAMS = FabricParams()
 R, W, C = PARAMS.yarn_radius, PARAMS.wale_spacing, PARAMS.course_spacing
@@ -80,3 +81,55 @@ def test_paper_cell_meets_the_requirements() -> None:
     m = knitcad.build("paper", periodic=True)
     assert m.geometry.passed, m.geometry.failures
     assert len(m.geometry.contacts) == 64
+
+
+def _node_distance(a, b) -> float:
+    """Largest distance between the control points of two fabrics' courses, matched in order."""
+    return max(float(np.linalg.norm(p - q, axis=1).max()) for p, q in zip(a.polygons, b.polygons))
+
+
+def test_jersey_cells_of_two_repeat_sizes_relax_alike() -> None:
+    """Jersey 2 x 2 relaxes to jersey 1 x 1 tiled 2 x 2 (``scripts/periodic_repeats.py``).
+
+    The 2 x 2 cell is relaxed as its smallest repeat and repeated, so the two
+    agree to the rounding of the translations (coordinates up to 2 periods,
+    about 50 mm, to 1e-16 relative: 1e-14 mm); 1e-9 R leaves that margin
+    a million times over and would still catch any change of shape. Relaxed as
+    a whole, with the default stop, they were 0.016 R apart.
+    """
+    small = knitcad.build("jersey:1x1", periodic=True)
+    big = knitcad.build("jersey:2x2", periodic=True)
+    assert big.relaxation is not None and small.relaxation is not None
+    tiled = repeat_periodic(small.relaxation.centrelines, 2, 2)
+    assert _node_distance(big.relaxation.centrelines, tiled) <= 1e-9 * R
+    assert big.relaxation.energy.total == pytest.approx(4.0 * small.relaxation.energy.total, rel=1e-12)
+    assert big.relaxation.n_contacts == 4 * small.relaxation.n_contacts == 16
+
+
+def test_a_start_that_breaks_the_smaller_period_is_relaxed_whole() -> None:
+    """Only a start that repeats the smaller cell takes the shortcut: a perturbed one is relaxed as given."""
+    lib = knitcad.api.load_or_optimize_cells(PARAMS)
+    fabric = assemble(parse_pattern("kk;kk"), lib.cells, periodic=True)
+    polys = [p.copy() for p in fabric.polygons]
+    polys[1][5, 2] += 0.01 * R  # a leg node of course 1 only
+    res = relax_fabric(fabric.with_polygons(polys))
+    assert res.n_free == 160 and res.iterations > 0
+
+
+@pytest.mark.slow
+def test_jersey_repeat_sizes_share_the_minimum(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Relaxed as a whole to full convergence, jersey 2 x 2 reaches jersey 1 x 1's minimum, tiled.
+
+    The check behind the smallest-repeat shortcut: the 1 x 1 minimum is the
+    2 x 2's, not a saddle it would leave to buckle into a state of period 2
+    (measured 6.1e-4 R apart after 6,600 and 12,700 iterations, 20 s; the
+    default stop leaves each cell 2.4 R from it: the legs' X slides slowly).
+    The 1e-3 R bound is the issue's target.
+    """
+    monkeypatch.setattr(relax, "PERIODIC_OPTIONS", {"ftol": 1e-15, "maxiter": 40000, "maxfun": 200000})
+    monkeypatch.setattr(relax, "PERIODIC_STATIONARY", 0.0)
+    lib = knitcad.api.load_or_optimize_cells(PARAMS)
+    small = relax_fabric(assemble(parse_pattern("k"), lib.cells, periodic=True))
+    big = relax_fabric(assemble(parse_pattern("kk;kk"), lib.cells, periodic=True), smallest_repeat=False)
+    tiled = repeat_periodic(small.centrelines, 2, 2)
+    assert _node_distance(big.centrelines, tiled) <= 1e-3 * R
