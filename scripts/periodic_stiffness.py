@@ -2,7 +2,7 @@
 """Effective in-plane stiffness of periodic cells through CalculiX: the README's stiffness table.
 
     python scripts/periodic_stiffness.py [--out periodic-stiffness] [--only NAME ...] [--loads strain-xx strain-yy]
-                                         [--strain 0.01] [--timeout 600]
+                                         [--strain 0.01] [--timeout 600] [--threads 2]
 
 Each cell (jersey 1 x 1 and 2 x 2, 1x1 rib 2 x 1, seed 2 x 2 at the paper's
 parameters) is built with ``periodic=True`` and meshed with the default
@@ -41,7 +41,7 @@ CELLS = {
 LOADS = ("strain-xx", "strain-yy", "strain-xy")
 
 
-def run_case(name: str, pattern: str, load: str, strain: float, out: Path, timeout: float) -> dict:
+def run_case(name: str, pattern: str, load: str, strain: float, out: Path, timeout: float, threads: int = 2) -> dict:
     """Build, mesh and solve one cell under one load case; return its row."""
     t0 = time.perf_counter()
     cell = knitcad.build(pattern, periodic=True)
@@ -49,7 +49,7 @@ def run_case(name: str, pattern: str, load: str, strain: float, out: Path, timeo
     folder = out / f"{name}_{load}"
     row: dict = {"cell": name, "pattern": pattern, "load": load, "strain": strain, "build_s": build_s}
     try:
-        run = cell.mesh(folder, load=load, strain=strain, run_ccx=True, ccx_timeout=timeout)
+        run = cell.mesh(folder, load=load, strain=strain, run_ccx=True, ccx_timeout=timeout, threads=threads)
     except knitcad.KnitcadError as exc:
         run = getattr(exc, "run", None)
         row["error"] = str(exc)
@@ -111,13 +111,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--loads", nargs="*", choices=LOADS, default=["strain-xx", "strain-yy"])
     ap.add_argument("--strain", type=float, default=0.01)
     ap.add_argument("--timeout", type=float, default=600.0)
+    ap.add_argument("--threads", type=int, default=2, help="CalculiX threads per run")
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for name in args.only or CELLS:
         for load in args.loads:
-            row = run_case(name, CELLS[name], load, args.strain, out, args.timeout)
+            row = run_case(name, CELLS[name], load, args.strain, out, args.timeout, args.threads)
             rows.append(row)
             print(
                 f"{name:11s} {load:9s} N {row.get('stress_N_per_mm', float('nan')):.5g} N/mm, "

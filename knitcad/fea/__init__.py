@@ -9,9 +9,12 @@ imports gmsh (never the CAD kernel). meshio is imported only to write VTU.
 - :func:`mesh_step` (gmsh, in a child process under a timeout): STEP file with
   one solid per course -> :class:`VolumeMesh` (C3D4 or C3D10, per-course
   elements, surfaces, end-cap node sets, SICN quality).
+- :func:`mesh_periodic_cell` (pure numpy): a periodic cell -> :class:`HexMesh`
+  with conformal cut faces and its node pairs (:class:`PeriodicPairs`).
 - :func:`find_touching_pairs`: which yarns touch (or pass the designed pairs).
 - :func:`write_inp`: ABAQUS input deck, also valid for CalculiX 2.20, with a
-  :class:`LoadCase` (small step, NLGEOM tension tests, or none).
+  :class:`LoadCase` (small step, NLGEOM tension tests, a periodic cell's
+  macroscopic strain :class:`PeriodicStep`, or none).
 - :func:`run_calculix`: run ``ccx`` on a deck and read the reaction forces
   (per increment; a run stopped early can be kept).
 - :mod:`knitcad.fea.pipeline`: mesh -> deck -> VTU -> CalculiX -> force-strain curve.
@@ -22,6 +25,7 @@ from .abaqus import (
     DeckSummary,
     LoadCase,
     Material,
+    PeriodicStep,
     StaticStep,
     TensionStep,
     TransverselyIsotropic,
@@ -31,6 +35,7 @@ from .abaqus import (
 from .calculix import CalculixError, CalculixResult, parse_dat_totals, read_frd_displacements, run_calculix
 from .hexmesh import HexMesh, SweepSettings, mesh_centrelines
 from .mesh import CourseMesh, VolumeMesh, find_touching_pairs, mesh_step, surface_gap
+from .periodic import PeriodicPairs, mesh_periodic_cell
 
 __all__ = [
     "CalculixError",
@@ -41,6 +46,8 @@ __all__ = [
     "HexMesh",
     "LoadCase",
     "Material",
+    "PeriodicPairs",
+    "PeriodicStep",
     "StaticStep",
     "SweepSettings",
     "TensionStep",
@@ -49,6 +56,7 @@ __all__ = [
     "course_label",
     "find_touching_pairs",
     "mesh_centrelines",
+    "mesh_periodic_cell",
     "mesh_step",
     "parse_dat_totals",
     "read_frd_displacements",

@@ -25,7 +25,14 @@ part:
   ``tension-course`` / ``tension-wale`` (:class:`TensionStep`): one
   ``*STEP, NLGEOM`` with automatic increments, every node of the fixed grip
   (``GRIP_FIX``) held, every node of the moving grip (``GRIP_MOVE``) moved by
-  S times the gauge length along the load and held across it; ``none``: the
+  S times the gauge length along the load and held across it; ``strain-xx``
+  / ``strain-yy`` / ``strain-xy`` (:class:`PeriodicStep`, a periodic cell's
+  mesh only): two reference nodes ``REF_X``, ``REF_Y`` after the mesh nodes,
+  one ``*EQUATION`` u(dependent) - u(partner) - u(reference) = 0 per node
+  pair of opposite cell faces and direction, the dependent nodes in
+  ``PBC_X1`` / ``PBC_Y1``, one node ``PBC_FIX`` held, springs from the
+  floating courses to followers of the macroscopic field (``PBC_FOLLOW``),
+  the load case's reference degrees of freedom prescribed; ``none``: the
   model data only. Total reaction forces of the fixed and moved node sets are
   printed per increment (``*NODE PRINT, TOTALS=ONLY``, RF) to the .dat file.
 - Hexahedral meshes (:class:`~knitcad.fea.hexmesh.HexMesh`): 20-node
@@ -333,6 +340,9 @@ class TensionStep:
         return 0 if self.load is LoadCase.TENSION_COURSE else 1
 
 
+#: Stiffness of a floating course's spring to the macroscopic field, per E R (see _follower_lines).
+PERIODIC_SPRING = 1e-2
+
 #: Reference nodes of a periodic deck: the displacement of each is the
 #: jump of the displacement across the cell along one period vector.
 REFERENCE_SETS = ("REF_X", "REF_Y")
@@ -373,9 +383,10 @@ class PeriodicStep:
     field_output : bool
         Write U to the .frd file every increment.
     spring_stiffness : float, optional
-        Grounded springs (x, y, z) on one node of every course of the repeat
-        but the fixed node's, which are held only by contact while the
-        designed gaps are open; default 1e-7 E R.
+        Springs (x, y, z) from one node of every course of the repeat but the
+        fixed node's, which are held only by contact while the designed gaps
+        are open, to a node that follows the macroscopic field; default
+        :data:`PERIODIC_SPRING` E R.
     """
 
     load: LoadCase
@@ -662,17 +673,28 @@ def _spring_lines(nodes: np.ndarray, first_id: int, stiffness: float) -> tuple[l
 
 
 def _periodic_anchor_nodes(mesh: HexMesh, cell: PeriodicPairs) -> tuple[int, np.ndarray]:
-    """The node fixed against rigid translation, and one node per other course of the repeat for a weak spring.
+    """The node fixed against rigid translation, and the nodes of the floating courses' springs (0-based ids).
 
-    Each is the node nearest the middle of its course's longest piece, away
-    from every cell face (0-based ids).
+    Per course of the repeat, its first anchor is the node nearest the middle
+    of its longest piece, away from every cell face: the first course's is
+    the fixed node, the others' get a spring. A course that no Y face cuts
+    can also turn about an axis along X without straining its X pairs, so it
+    gets a second anchor, its node farthest from the first in the YZ plane.
     """
     on_face = cell.face_nodes
+    on_y = cell.y_pairs.ravel()
+    cut_in_y = {
+        course
+        for c, course in zip(mesh.courses, cell.piece_course.tolist())
+        if np.isin(np.concatenate(c.cap_nodes), on_y).any()
+    }
     best: dict[int, tuple[float, int]] = {}
+    members: dict[int, list[np.ndarray]] = {}
     for c, course in zip(mesh.courses, cell.piece_course.tolist()):
         nodes = np.setdiff1d(np.unique(c.elements), on_face)
         if nodes.size == 0:
             continue
+        members.setdefault(course, []).append(nodes)
         mid = mesh.nodes[nodes].mean(axis=0)
         pick = int(nodes[np.argmin(np.linalg.norm(mesh.nodes[nodes] - mid, axis=1))])
         if course not in best or c.length > best[course][0]:
@@ -680,7 +702,13 @@ def _periodic_anchor_nodes(mesh: HexMesh, cell: PeriodicPairs) -> tuple[int, np.
     if not best:
         raise MeshError("deck: every node of the periodic mesh lies on a cell face")
     order = sorted(best)
-    return best[order[0]][1], np.array([best[k][1] for k in order[1:]], dtype=np.int64)
+    anchors = [best[k][1] for k in order[1:]]
+    for k in order:
+        if k not in cut_in_y:
+            nodes = np.concatenate(members[k])
+            yz = mesh.nodes[nodes, 1:] - mesh.nodes[best[k][1], 1:]
+            anchors.append(int(nodes[np.argmax(np.einsum("nd,nd->n", yz, yz))]))
+    return best[order[0]][1], np.array(anchors, dtype=np.int64)
 
 
 def _periodic_lines(cell: PeriodicPairs, ref_ids: dict[str, int], fix: int) -> list[str]:
@@ -701,6 +729,44 @@ def _periodic_lines(cell: PeriodicPairs, ref_ids: dict[str, int], fix: int) -> l
             for d in (1, 2, 3):
                 lines += ["*EQUATION", "3", f"{dep + 1}, {d}, 1., {ind + 1}, {d}, -1., {ref_ids[name]}, {d}, -1."]
     return lines
+
+
+def _follower_lines(
+    mesh: HexMesh,
+    cell: PeriodicPairs,
+    ref_ids: dict[str, int],
+    fix: int,
+    anchors: np.ndarray,
+    followers: np.ndarray,
+    first_id: int,
+    stiffness: float,
+) -> tuple[list[str], int]:
+    """Springs holding each floating course's anchor node to a follower node that moves with the macroscopic field.
+
+    The follower obeys u_f = u(fixed node) + H (x_f - x_fixed) in X and Y,
+    i.e. ``*EQUATION`` u_f - u_fix - (dx / px) u_REF_X - (dy / py) u_REF_Y = 0:
+    the spring resists only the course's rigid motion relative to the affine
+    field, which nothing else holds while the designed gaps are open. Its
+    force is printed (set ``PBC_FOLLOW``) and counted in the curve's balance.
+    """
+    per = cell.periods
+    lines = ["** floating courses: a weak spring from one node to a follower of the macroscopic field"]
+    for nid, a in zip(followers.tolist(), anchors.tolist()):
+        d = mesh.nodes[a] - mesh.nodes[fix]
+        terms = [(nid, 1.0), (fix + 1, -1.0)]
+        terms += [(ref_ids[n], -c) for n, c in (("REF_X", d[0] / per.x), ("REF_Y", d[1] / per.y)) if abs(c) > 1e-12]
+        for dof in (1, 2, 3):
+            lines += ["*EQUATION", str(len(terms))]
+            lines.append(", ".join(f"{node}, {dof}, {_fmt(c)}" for node, c in terms))
+    lines += ["*NSET, NSET=PBC_FOLLOW", *_id_lines(followers.tolist())]
+    eid = first_id
+    for dof in (1, 2, 3):
+        lines.append(f"*ELEMENT, TYPE=SPRING2, ELSET=FOLLOW_SPRING_{dof}")
+        for nid, a in zip(followers.tolist(), anchors.tolist()):
+            lines.append(f"{eid}, {int(a) + 1}, {nid}")
+            eid += 1
+        lines += [f"*SPRING, ELSET=FOLLOW_SPRING_{dof}", f"{dof}, {dof}", _fmt(stiffness)]
+    return lines, eid
 
 
 def write_inp(
@@ -810,6 +876,12 @@ def write_inp(
         for k, name in enumerate(REFERENCE_SETS):
             ref_ids[name] = mesh.n_nodes + 1 + k
             w(f"{ref_ids[name]}, {_fmt(corners[name][0])}, {_fmt(corners[name][1])}, 0.")
+        assert isinstance(mesh, HexMesh)
+        fix, anchors = _periodic_anchor_nodes(mesh, cell)
+        # One node per floating course, moving with the macroscopic field (its spring's other end).
+        followers = mesh.n_nodes + 1 + len(REFERENCE_SETS) + np.arange(anchors.size)
+        for nid, a in zip(followers.tolist(), anchors.tolist()):
+            w(f"{nid}, " + ", ".join(_fmt(v) for v in mesh.nodes[a]))
 
     courses: Sequence[CourseMesh | HexCourseMesh] = mesh.courses
     first_id = []
@@ -881,12 +953,15 @@ def write_inp(
     periodic_nodes: dict[str, int] = {}
     if cell is not None:
         assert isinstance(mesh, HexMesh)
-        fix, springs = _periodic_anchor_nodes(mesh, cell)
         periodic_nodes = {**ref_ids, "PBC_FIX": fix + 1}
         out.extend(_periodic_lines(cell, ref_ids, fix))
-        if isinstance(step, PeriodicStep) and springs.size:
-            ks = step.spring_stiffness if step.spring_stiffness is not None else 1e-7 * E * radius
-            lines, eid = _spring_lines(springs, eid, ks)
+        if anchors.size:
+            ks = (
+                step.spring_stiffness
+                if isinstance(step, PeriodicStep) and step.spring_stiffness is not None
+                else PERIODIC_SPRING * E * radius
+            )
+            lines, eid = _follower_lines(mesh, cell, ref_ids, fix, anchors, followers, eid, ks)
             out.extend(lines)
 
     fixed_sets: tuple[str, ...] = ()
@@ -969,7 +1044,7 @@ def write_inp(
         for name in REFERENCE_SETS:
             w(f"*NODE PRINT, NSET={name}")
             w("U")
-        for name in ("PBC_X1", "PBC_Y1", "PBC_FIX"):
+        for name in ("PBC_X1", "PBC_Y1", "PBC_FIX") + (("PBC_FOLLOW",) if anchors.size else ()):
             w(f"*NODE PRINT, NSET={name}, TOTALS=ONLY")
             w("RF")
         if step.field_output:

@@ -165,7 +165,7 @@ def periodic_curve(result: CalculixResult, step: PeriodicStep, periods: Periods)
     if ref in hist:
         t, f = hist[ref]
         # What must vanish: the fixed node's reaction and the forces of the free reference directions.
-        rest = [np.linalg.norm(hist["PBC_FIX"][1], axis=1)] if "PBC_FIX" in hist else []
+        rest = [np.linalg.norm(hist[k][1], axis=1) for k in ("PBC_FIX", "PBC_FOLLOW") if k in hist]
         rest += [np.abs(hist[name][1][:, a]) for name, a in step.free_components if name in hist]
         n = min([len(t), *(len(r) for r in rest)])
         t, fm = t[:n], f[:n, axis]

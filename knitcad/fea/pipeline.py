@@ -394,7 +394,7 @@ def mesh_fabric(
         mesh = mesh_periodic_cell(cell.fabric, cell.box, R, options.sweep_settings())
         contact_pairs = cell_contact_pairs(cell, R)
         samples = piece_samples(cell)
-        adjust = None
+        adjust = None  # as for any hexahedral mesh: quadratic faces keep the designed gap
     elif options.elements == "hex":
         mesh = mesh_centrelines(centrelines, R, options.sweep_settings())
         adjust = None  # quadratic faces keep the designed gap; see the README

@@ -54,3 +54,23 @@ def test_cli_reports_the_initial_tangent_stiffness(tmp_path, capsys) -> None:
     assert curve["load"] == "strain-xy" and curve["strain_reached"] == pytest.approx(0.0005)
     assert curve["initial_tangent_stiffness_N_per_mm"] is not None
     assert {"curve.csv", "curve.png", "result.vtu", "fabric.inp"} <= {p.name for p in out.iterdir()}
+
+
+@pytest.mark.slow
+def test_two_by_two_cell_is_the_same_fabric_as_one_by_one(jersey_cell, tmp_path) -> None:
+    """The consistency check of the boundary conditions: a 2 x 2 jersey cell and the 1 x 1 cell are one fabric.
+
+    The same macroscopic strain gives the same stress per unit width (measured 0.005 % apart at 0.05 %
+    strain); a wrong constraint between opposite faces (a pair tied to the wrong reference node, a
+    missing direction) changes it by far more than the 1 % allowed. Two increments of 0.01 %, each
+    moving the yarns by less than the designed gap, stay before contact.
+    """
+    big = knitcad.build("jersey:2x2", periodic=True)
+    inc = (0.5, 1.0, 1e-5, 0.5)
+    small = jersey_cell.mesh(tmp_path / "1x1", load="strain-xx", strain=0.0002, run_ccx=True, increment=inc)
+    large = big.mesh(tmp_path / "2x2", load="strain-xx", strain=0.0002, run_ccx=True, increment=inc)
+    assert small.curve is not None and large.curve is not None
+    np.testing.assert_allclose(large.curve.strain, small.curve.strain, rtol=1e-9)
+    np.testing.assert_allclose(large.curve.force_per_width[1:], small.curve.force_per_width[1:], rtol=1e-2)
+    assert large.curve.initial_stiffness == pytest.approx(small.curve.initial_stiffness, rel=1e-2)
+    assert large.curve.balance.max() < 1e-5

@@ -79,9 +79,9 @@ def test_every_cut_face_node_has_its_partner_one_period_on(cells, pattern: str, 
 def test_piece_volumes_are_the_cut_tube(cells, pattern: str) -> None:
     """Each piece holds pi R^2 L of its centreline (an oblique cut gains on one side what it loses on the other).
 
-    The quadratic O-grid's area is within 0.1 % of pi R^2 (its boundary is 0.0008 R off the circle);
-    0.5 % leaves room for the oblique cut's curvature effect, and a misplaced cut section
-    (a shift of one station, 2R) would change a 12 R piece by 15 %.
+    The quadratic O-grid's area is 0.11 % below pi R^2 (its boundary is 0.0008 R off the circle; measured
+    0.11 % on every piece); 0.5 % leaves room for the oblique cut's curvature effect, and a misplaced cut
+    section (a shift of one station, 2R) would change a 12 R piece by 15 %.
     """
     cell = cells[pattern]
     box = cell.box.box
@@ -106,10 +106,11 @@ def test_cut_sections_lie_on_the_tube(cells) -> None:
     per = box.periods
     tree = cKDTree(np.concatenate([samples + per.vector(0, k) for k in (-1, 0, 1)]))
     d, _ = tree.query(mesh.nodes[on_y])
-    # The section's outer nodes are at R; the dense samples' spacing bounds the error (about 1e-4 R here).
+    # The section's outer nodes are at R (measured 7e-8 R off, the dense samples' spacing); a node moved
+    # across the yarn instead of along it by the tilt would be 1e-2 R off.
     outer = d[d > 0.9 * R]
     assert outer.size > 0
-    np.testing.assert_allclose(outer, R, rtol=1e-3)
+    np.testing.assert_allclose(outer, R, rtol=1e-5)
 
 
 def test_contact_pairs_follow_the_designed_contacts(cells) -> None:
