@@ -2,7 +2,8 @@
 """Effective in-plane stiffness of periodic cells through CalculiX: the README's stiffness table.
 
     python scripts/periodic_stiffness.py [--out periodic-stiffness] [--only NAME ...] [--loads strain-xx strain-yy]
-                                         [--strain 0.01] [--timeout 600] [--threads 2]
+                                         [--strain 0.01] [--timeout 600] [--threads 2] [--append]
+                                         [--increment INIT PERIOD MIN MAX]
 
 Each cell (jersey 1 x 1 and 2 x 2, 1x1 rib 2 x 1, seed 2 x 2 at the paper's
 parameters) is built with ``periodic=True`` and meshed with the default
@@ -41,15 +42,27 @@ CELLS = {
 LOADS = ("strain-xx", "strain-yy", "strain-xy")
 
 
-def run_case(name: str, pattern: str, load: str, strain: float, out: Path, timeout: float, threads: int = 2) -> dict:
+def run_case(
+    name: str,
+    pattern: str,
+    load: str,
+    strain: float,
+    out: Path,
+    timeout: float,
+    threads: int = 2,
+    increment: tuple[float, float, float, float] | None = None,
+) -> dict:
     """Build, mesh and solve one cell under one load case; return its row."""
     t0 = time.perf_counter()
     cell = knitcad.build(pattern, periodic=True)
     build_s = time.perf_counter() - t0
     folder = out / f"{name}_{load}"
     row: dict = {"cell": name, "pattern": pattern, "load": load, "strain": strain, "build_s": build_s}
+    row["increment"] = list(increment) if increment else "default"
     try:
-        run = cell.mesh(folder, load=load, strain=strain, run_ccx=True, ccx_timeout=timeout, threads=threads)
+        run = cell.mesh(
+            folder, load=load, strain=strain, run_ccx=True, ccx_timeout=timeout, threads=threads, increment=increment
+        )
     except knitcad.KnitcadError as exc:
         run = getattr(exc, "run", None)
         row["error"] = str(exc)
@@ -112,13 +125,39 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strain", type=float, default=0.01)
     ap.add_argument("--timeout", type=float, default=600.0)
     ap.add_argument("--threads", type=int, default=2, help="CalculiX threads per run")
+    ap.add_argument(
+        "--increment",
+        type=float,
+        nargs=4,
+        default=None,
+        metavar=("INIT", "PERIOD", "MIN", "MAX"),
+        help="*STATIC increment control (default: PeriodicStep.default_increment)",
+    )
+    ap.add_argument(
+        "--append", action="store_true", help="keep the other runs of an existing summary.json in --out (same strain)"
+    )
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
+    if args.append and (out / "summary.json").is_file():
+        import json
+
+        old = json.loads((out / "summary.json").read_text())
+        if old.get("strain") == args.strain:
+            rows = [r for r in old["runs"] if not (r["cell"] in (args.only or CELLS) and r["load"] in args.loads)]
     for name in args.only or CELLS:
         for load in args.loads:
-            row = run_case(name, CELLS[name], load, args.strain, out, args.timeout, args.threads)
+            row = run_case(
+                name,
+                CELLS[name],
+                load,
+                args.strain,
+                out,
+                args.timeout,
+                args.threads,
+                tuple(args.increment) if args.increment else None,
+            )
             rows.append(row)
             print(
                 f"{name:11s} {load:9s} N {row.get('stress_N_per_mm', float('nan')):.5g} N/mm, "

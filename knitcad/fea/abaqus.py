@@ -341,7 +341,18 @@ class TensionStep:
 
 
 #: Stiffness of a floating course's spring to the macroscopic field, per E R (see _follower_lines).
+#: Measured on the jersey 2 x 2 cell, strain-xx to 1 %, same increments: over the first six increments
+#: 1e-3 took 8 to 49 iterations each, 1e-2 2 to 19 (1e-4, with larger increments, failed at 60 and cut
+#: back twice in the first four); at 1e-2 the springs carry 10 % of the macroscopic force at 1 % (they hold
+#: the second course 1.6 um from its affine place against the contacts; reported as the curve's
+#: balance), and the stress is 0.83 % from the 1 x 1 cell's, the same fabric without a floating course.
 PERIODIC_SPRING = 1e-2
+
+#: A free macroscopic strain beyond this many times the applied one means the yarns passed through one
+#: another (a free direction has no stiffness until contacts close, and a Newton step can jump across
+#: a whole loop); the run is then stopped there (measured: 0.44 S for jersey's lateral contraction,
+#: 74 S after such a jump).
+LOST_CONTACT_STRAIN = 10.0
 
 #: Reference nodes of a periodic deck: the displacement of each is the
 #: jump of the displacement across the cell along one period vector.
@@ -403,7 +414,16 @@ class PeriodicStep:
             raise ParameterError(f"strain must be a positive number, got {self.strain!r}")
 
     def default_increment(self) -> tuple[float, float, float, float]:
-        """(0.05, 1, 1e-5, 0.1): the first point at S / 20 gives the initial tangent stiffness."""
+        """(0.05, 1, 1e-5, 0.1): the first point at S / 20 gives the initial tangent stiffness.
+
+        Measured against (0.005, 1, 1e-6, 0.1) at S = 0.01: the jersey 2 x 2
+        cell converges faster with the small first increments (22 increments,
+        1,308 s on one thread, where these reached 0.2 of the step in 15
+        minutes), but the jersey 1 x 1 cell's lateral contraction, free and
+        unresisted until its loops touch, then jumped by 0.74 in one
+        increment: the yarn passed through its image (see
+        :data:`LOST_CONTACT_STRAIN`). Pass ``increment`` for a cell of several courses.
+        """
         return (0.05, 1.0, 1e-5, 0.1)
 
     def prescribed(self, periods: Periods) -> dict[tuple[str, int], float]:

@@ -168,18 +168,22 @@ def periodic_curve(result: CalculixResult, step: PeriodicStep, periods: Periods)
         rest = [np.linalg.norm(hist[k][1], axis=1) for k in ("PBC_FIX", "PBC_FOLLOW") if k in hist]
         rest += [np.abs(hist[name][1][:, a]) for name, a in step.free_components if name in hist]
         n = min([len(t), *(len(r) for r in rest)])
-        t, fm = t[:n], f[:n, axis]
-        ff = np.max([r[:n] for r in rest], axis=0) if rest else np.zeros(n)
+        # CalculiX may close a step with a vanishing increment (1e-6 of the step) at the same printed time:
+        # keep the last point of each time.
+        last = np.flatnonzero(np.r_[np.diff(t[:n]) > 1e-9 * max(1.0, float(t[:n].max(initial=0.0))), True])
+        t, fm = t[last], f[last, axis]
+        ff = np.max([r[last] for r in rest], axis=0) if rest else np.zeros(last.size)
     else:
         t = fm = ff = np.zeros(0)
+        last = np.zeros(0, dtype=np.int64)
     scale = float(np.abs(fm).max()) if fm.size else 0.0
     free: dict[str, FloatArray] = {}
     disp = parse_dat_displacements(result.dat_path.read_text(errors="replace")) if result.dat_path.is_file() else {}
     wanted = {"strain-xx": (("REF_Y", 1, "yy", periods.y), ("REF_Y", 0, "xy", periods.y)),
               "strain-yy": (("REF_X", 0, "xx", periods.x), ("REF_Y", 0, "xy", periods.y))}.get(step.load.value, ())  # fmt: skip
     for name, comp, label, length in wanted:
-        if name in disp:
-            u = disp[name][1][: t.size, comp] / length
+        if name in disp and last.size and (disp[name][1].shape[0] > last.max()):
+            u = disp[name][1][last, comp] / length
             free[label] = np.concatenate([[0.0], u])
     return ForceStrainCurve(
         strain=np.concatenate([[0.0], step.strain * t]),

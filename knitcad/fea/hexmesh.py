@@ -505,7 +505,14 @@ def sweep_yarn(
             spacing = 0.5 * (s_st[i + 1] - s_st[i - 1])
             blend = max(TILT_BLEND * float(np.abs(shift).max()), 1.5 * spacing)
             at = break_main.index(i)
-            blend = min(blend, 0.45 * min(s_nodes[kc] - bound_s[at], bound_s[at + 2] - s_nodes[kc]))
+            room = 0.45 * min(s_nodes[kc] - bound_s[at], bound_s[at + 2] - s_nodes[kc])
+            if room < 1.5 * float(np.abs(shift).max()):
+                # Sections tilted over less than this would overtake their neighbours (inverted elements).
+                raise MeshError(
+                    f"mesh: the cut at parameter {b.u:.4g} crosses the yarn too obliquely (nodes move "
+                    f"{np.abs(shift).max():.3g} mm along it) for its distance to the next cut or end"
+                )
+            blend = min(blend, room)
             tilted[kc] = u_cut
             for k in range(s_all.size):
                 d = abs(s_all[k] - s_nodes[kc])

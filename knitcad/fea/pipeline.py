@@ -30,6 +30,7 @@ from ..geometry.centreline import YarnPath
 from ..io.curve import PERIODIC_CSV_HEADER, plot_curve, write_curve_csv
 from ..params import FabricParams
 from .abaqus import (
+    LOST_CONTACT_STRAIN,
     ContactSettings,
     DeckSummary,
     LoadCase,
@@ -466,6 +467,7 @@ def mesh_fabric(
         disp[frd.node_ids[ok] - 1] = frd.values[ok]
         files["result.vtu"] = write_vtu(mesh, out / "result.vtu", displacement=disp)
     curve = None
+    lost: tuple[str, float, float] | None = None
     if isinstance(step, TensionStep):
         curve = tension_curve(res, step)
         files["curve.csv"] = write_curve_csv(out / "curve.csv", curve.strain, curve.force, curve.force_per_width)
@@ -479,6 +481,7 @@ def mesh_fabric(
     elif isinstance(step, PeriodicStep):
         assert cell is not None
         curve = periodic_curve(res, step, cell.box.periods)
+        curve, lost = _sane_part(curve, step.strain)
         files["curve.csv"] = write_curve_csv(
             out / "curve.csv",
             curve.strain,
@@ -504,6 +507,36 @@ def mesh_fabric(
         options=options, mesh=mesh, deck=deck, files=files, mesh_seconds=mesh_seconds, calculix=res, curve=curve
     )
     tick("calculix", 1, 1)
+    if isinstance(step, PeriodicStep) and lost is not None:
+        raise SolveStopped(
+            f"CalculiX on {DECK_NAME}: the free macroscopic strain {lost[0]} reached {lost[1]:.3g} at strain "
+            f"{lost[2]:.4g} (more than {LOST_CONTACT_STRAIN:g} times the applied one): the yarns passed through one "
+            "another, contact was lost; curve.csv holds the increments before; try smaller increments",
+            run,
+        )
     if not res.completed:
         raise SolveStopped(_stop_message(run), run)
     return run
+
+
+def _sane_part(curve: ForceStrainCurve, strain: float) -> tuple[ForceStrainCurve, tuple[str, float, float] | None]:
+    """The curve up to the first point whose free strain exceeds LOST_CONTACT_STRAIN times ``strain``, and that point."""
+    bad = [
+        (int(np.argmax(np.abs(v) > LOST_CONTACT_STRAIN * strain)), k, v)
+        for k, v in curve.free_strains.items()
+        if np.any(np.abs(v) > LOST_CONTACT_STRAIN * strain)
+    ]
+    if not bad:
+        return curve, None
+    i, name, values = min(bad, key=lambda b: b[0])
+    keep = slice(0, i)
+    cut = ForceStrainCurve(
+        strain=curve.strain[keep],
+        force=curve.force[keep],
+        force_per_width=curve.force_per_width[keep],
+        across=curve.across,
+        balance=curve.balance[: max(i - 1, 0)],
+        load=curve.load,
+        free_strains={k: v[keep] for k, v in curve.free_strains.items()},
+    )
+    return cut, (name, float(values[i]), float(curve.strain[i]))

@@ -74,3 +74,9 @@ def test_two_by_two_cell_is_the_same_fabric_as_one_by_one(jersey_cell, tmp_path)
     np.testing.assert_allclose(large.curve.force_per_width[1:], small.curve.force_per_width[1:], rtol=1e-2)
     assert large.curve.initial_stiffness == pytest.approx(small.curve.initial_stiffness, rel=1e-2)
     assert large.curve.balance.max() < 1e-5
+    # Along Y the loops slide freely until the designed gaps close (near 0.5 % strain): both cells carry
+    # nothing there (measured 1e-16 N/mm); a pair tied to the wrong reference node would stretch yarn.
+    for model, name in ((jersey_cell, "1x1_yy"), (big, "2x2_yy")):
+        run = model.mesh(tmp_path / name, load="strain-yy", strain=0.0002, run_ccx=True, increment=inc)
+        assert run.curve is not None and run.curve.strain_reached == pytest.approx(0.0002)
+        assert np.abs(run.curve.force_per_width).max() < 1e-3 * small.curve.force_per_width[-1]

@@ -187,3 +187,21 @@ def test_free_edge_loads_do_not_combine_with_a_periodic_mesh(cells, tmp_path) ->
     with pytest.raises(ParameterError, match="strain-xx, strain-yy or strain-xy"):
         PeriodicStep(LoadCase.SMALL, 0.01)
     assert not (tmp_path / "a.inp").exists()
+
+
+def test_a_jump_of_a_free_strain_cuts_the_curve_where_contact_was_lost() -> None:
+    """The measured failure: jersey 1 x 1's lateral strain jumped from -0.0006 to -0.74 in one increment."""
+    from knitcad.fea.curve import ForceStrainCurve
+    from knitcad.fea.pipeline import _sane_part
+
+    e = np.array([0.0, 0.001, 0.002, 0.003])
+    curve = ForceStrainCurve(
+        strain=e, force=e * 10, force_per_width=e, across=12.8, balance=np.zeros(3), load="strain-xx",
+        free_strains={"yy": np.array([0.0, -0.0004, -0.0006, -0.74]), "xy": np.zeros(4)},
+    )  # fmt: skip
+    cut, lost = _sane_part(curve, 0.01)
+    assert lost == ("yy", -0.74, 0.003)
+    np.testing.assert_array_equal(cut.strain, e[:3])
+    assert cut.free_strains["yy"].size == 3 and cut.balance.size == 2
+    same, none = _sane_part(cut, 0.01)
+    assert none is None and same is cut

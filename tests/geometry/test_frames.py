@@ -47,3 +47,24 @@ def test_repeated_samples_carry_the_frame_over() -> None:
     Nd = rotation_minimizing_normals(dup, dtan)
     np.testing.assert_allclose(np.delete(Nd, 20, axis=0), N, atol=1e-15)
     np.testing.assert_allclose(Nd[20], Nd[21], atol=1e-15)
+
+
+def test_closed_normals_close_a_periodic_curve_with_an_even_twist() -> None:
+    """One period of a twisted periodic curve: the RMF comes back turned; the closed frame does not."""
+    from knitcad.geometry.frames import closed_normals
+
+    t = np.linspace(0.0, 2.0 * np.pi, 4001)
+    x = np.stack([t, np.sin(t), 0.6 * np.sin(2.0 * t + 0.7) + 0.3 * np.cos(3.0 * t)], axis=1)
+    d = np.stack([np.ones_like(t), np.cos(t), 1.2 * np.cos(2.0 * t + 0.7) - 0.9 * np.sin(3.0 * t)], axis=1)
+    T = d / np.linalg.norm(d, axis=1, keepdims=True)
+    N = rotation_minimizing_normals(x, T)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(x, axis=0), axis=1))])
+    turned = np.arccos(np.clip(N[-1] @ N[0], -1.0, 1.0))
+    assert turned > 1e-3  # the RMF alone does not close on this curve
+    C = closed_normals(T, N, s)
+    np.testing.assert_allclose(C[-1], C[0], atol=1e-12)
+    np.testing.assert_allclose(np.einsum("kd,kd->k", C, T), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(C, axis=1), 1.0, atol=1e-12)
+    # The correction is a rotation about the tangent growing linearly with arc length.
+    angle = np.arctan2(np.einsum("kd,kd->k", np.cross(N, C), T), np.einsum("kd,kd->k", N, C))
+    np.testing.assert_allclose(angle, angle[-1] * s / s[-1], atol=1e-12)
