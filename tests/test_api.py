@@ -55,13 +55,16 @@ def test_mesh_creates_its_folder(fabric, tmp_path):
 
 
 def test_invalid_centrelines_raise_geometry_error():
-    # A contact tolerance tighter than the deviation the relaxed fabric
-    # actually has (measured first, without the check) must be refused.
+    # A curvature bound above the smallest bend radius the relaxed fabric
+    # actually has (measured first, without the check) must be refused. (Not
+    # a contact tolerance: the relaxation's stop uses that one, and a
+    # tighter value makes it relax further and pass; on this machine's
+    # numba/scipy the paper's fabric then meets the tighter tolerance.)
     loose = knitcad.build("paper", require_valid=False)
-    dev = loose.geometry.max_contact_deviation
-    assert dev > 0
-    tight = knitcad.DEFAULT_TOLERANCES.__class__(contact=0.5 * dev / loose.params.yarn_radius)
-    with pytest.raises(knitcad.GeometryError, match="a contact misses the target gap"):
+    rmin = loose.geometry.min_curvature_radius / loose.params.yarn_radius
+    assert rmin > 1.2
+    tight = knitcad.DEFAULT_TOLERANCES.__class__(min_curvature_radius=1.5 * rmin)
+    with pytest.raises(knitcad.GeometryError, match="bends to radius"):
         knitcad.build("paper", tolerances=tight)
     f = knitcad.build("paper", tolerances=tight, require_valid=False)
     assert not f.geometry.passed

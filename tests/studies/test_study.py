@@ -165,7 +165,9 @@ def test_mesh_options_are_the_keyword_arguments_of_fabric_model_mesh() -> None:
         for n, p in inspect.signature(FabricModel.mesh).parameters.items()
         if p.kind is inspect.Parameter.KEYWORD_ONLY and n not in _MESH_RESERVED and p.default is not None
     }
-    assert {"elements", "around", "load", "strain"} <= set(defaults)
+    assert {"elements", "around", "strain"} <= set(defaults)
+    # load's default depends on the fabric (small, or strain-xx for a periodic cell): None.
+    assert inspect.signature(FabricModel.mesh).parameters["load"].default is None
     study = load_study({"outputs": {"mesh": {n.replace("_", "-"): v for n, v in defaults.items()}}})
     assert study.outputs.mesh_options == defaults
     assert study.outputs.needs_solids
