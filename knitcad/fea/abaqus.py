@@ -414,7 +414,12 @@ class PeriodicStep:
             raise ParameterError(f"strain must be a positive number, got {self.strain!r}")
 
     def default_increment(self) -> tuple[float, float, float, float]:
-        """(0.05, 1, 1e-5, 0.1): the first point at S / 20 gives the initial tangent stiffness.
+        """(0.05, 1, 1e-7, 0.1): the first point at S / 20 gives the initial tangent stiffness.
+
+        The minimum is far below any increment the step needs: CalculiX may end
+        a step with a vanishing increment (1e-6 of it, the sum of the others
+        falling short by rounding), which a minimum of 1e-5 refused once
+        ("increment size smaller than minimum" at 0.999999 of the step).
 
         Measured against (0.005, 1, 1e-6, 0.1) at S = 0.01: the jersey 2 x 2
         cell converges faster with the small first increments (22 increments,
@@ -424,7 +429,7 @@ class PeriodicStep:
         increment: the yarn passed through its image (see
         :data:`LOST_CONTACT_STRAIN`). Pass ``increment`` for a cell of several courses.
         """
-        return (0.05, 1.0, 1e-5, 0.1)
+        return (0.05, 1.0, 1e-7, 0.1)
 
     def prescribed(self, periods: Periods) -> dict[tuple[str, int], float]:
         """The prescribed reference degrees of freedom: ``(set, dof 1..3) -> displacement`` (mm)."""

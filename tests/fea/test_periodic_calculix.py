@@ -15,7 +15,8 @@ from knitcad.io.report import read_report
 pytestmark = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
 
 #: Two increments of S / 2: the response stays before contact (the designed gap closes near 0.25 % in X).
-FAST = (0.5, 1.0, 1e-5, 0.5)
+#: The minimum is far below the step: CalculiX may close a step with a vanishing last increment (1e-6).
+FAST = (0.5, 1.0, 1e-8, 0.5)
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +67,7 @@ def test_two_by_two_cell_is_the_same_fabric_as_one_by_one(jersey_cell, tmp_path)
     moving the yarns by less than the designed gap, stay before contact.
     """
     big = knitcad.build("jersey:2x2", periodic=True)
-    inc = (0.5, 1.0, 1e-5, 0.5)
+    inc = FAST
     small = jersey_cell.mesh(tmp_path / "1x1", load="strain-xx", strain=0.0002, run_ccx=True, increment=inc)
     large = big.mesh(tmp_path / "2x2", load="strain-xx", strain=0.0002, run_ccx=True, increment=inc)
     assert small.curve is not None and large.curve is not None
