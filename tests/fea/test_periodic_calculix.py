@@ -19,6 +19,14 @@ pytestmark = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (c
 FAST = (0.5, 1.0, 1e-8, 0.5)
 
 
+#: Largest force of the fixed node and the free reference directions over the stress force. In equilibrium
+#: it is the Newton residual, which CalculiX accepts up to 5e-3 of the mean force (its *CONTROLS default):
+#: measured 7e-9 on one machine and 2.3e-6 on another (a fresh relaxation; the lateral strain, free and
+#: almost without stiffness before contact, lands elsewhere). A constraint tied wrong would leave a force of
+#: the stress's own order there.
+BALANCE = 1e-4
+
+
 @pytest.fixture(scope="module")
 def jersey_cell() -> knitcad.FabricModel:
     return knitcad.build("jersey:1x1", periodic=True)
@@ -31,7 +39,7 @@ def test_strain_xx_gives_a_positive_linear_response_in_equilibrium(jersey_cell, 
     np.testing.assert_allclose(c.strain, [0.0, 0.0005, 0.001], rtol=1e-9)
     assert np.all(np.diff(c.force_per_width) > 0)
     # The constraint forces balance: the fixed node and the free directions carry (almost) nothing.
-    assert c.balance.max() < 1e-6
+    assert c.balance.max() < BALANCE
     # Before contact the cell's response is its yarn's, linear at 0.1 % strain: the two secants agree to 1 %
     # (NLGEOM's geometric stiffening over 0.05 % strain is far smaller).
     k0 = c.initial_stiffness
@@ -74,7 +82,7 @@ def test_two_by_two_cell_is_the_same_fabric_as_one_by_one(jersey_cell, tmp_path)
     np.testing.assert_allclose(large.curve.strain, small.curve.strain, rtol=1e-9)
     np.testing.assert_allclose(large.curve.force_per_width[1:], small.curve.force_per_width[1:], rtol=1e-2)
     assert large.curve.initial_stiffness == pytest.approx(small.curve.initial_stiffness, rel=1e-2)
-    assert large.curve.balance.max() < 1e-5
+    assert large.curve.balance.max() < BALANCE
     # Along Y the loops slide freely until the designed gaps close (near 0.5 % strain): both cells carry
     # nothing there (measured 1e-16 N/mm); a pair tied to the wrong reference node would stretch yarn.
     for model, name in ((jersey_cell, "1x1_yy"), (big, "2x2_yy")):
