@@ -52,6 +52,7 @@ __all__ = [
     "HexCourseMesh",
     "HexMesh",
     "SweepSettings",
+    "assemble_hex_mesh",
     "mesh_centrelines",
     "sweep_yarn",
 ]
@@ -592,7 +593,7 @@ def sweep_yarn(
     )
 
 
-def checked_course(
+def _checked_course(
     name: str, index: int, y: _YarnSweep, offset: int, radius: float, settings: SweepSettings
 ) -> HexCourseMesh:
     """Check every element of one swept yarn and return it as a course of a fabric's mesh.
@@ -672,21 +673,40 @@ def mesh_centrelines(
         raise ParameterError("no centrelines to mesh")
     t0 = time.perf_counter()
     section = section_mesh(settings.around, settings.order, settings.layers)
-    all_nodes: list[FloatArray] = []
+    sweeps = [(path.name, sweep_yarn(path.bezier, radius, settings, section)) for path in centrelines]
+    return assemble_hex_mesh(sweeps, radius, settings, section, t0)
+
+
+def assemble_hex_mesh(
+    sweeps: Sequence[tuple[str, _YarnSweep]],
+    radius: float,
+    settings: SweepSettings,
+    section: SectionMesh,
+    started: float,
+) -> HexMesh:
+    """Check every swept yarn and stack them into one mesh, in order.
+
+    Yarn ``k``'s nodes follow yarn ``k - 1``'s (its node indices are offset
+    by the node counts before it); ``started`` is the ``time.perf_counter()``
+    the meshing began at.
+
+    Raises
+    ------
+    MeshError
+        An element has a non-positive Jacobian.
+    """
     courses: list[HexCourseMesh] = []
     offset = 0
-    for k, path in enumerate(centrelines):
-        y = sweep_yarn(path.bezier, radius, settings, section)
-        courses.append(checked_course(path.name, k, y, offset, radius, settings))
-        all_nodes.append(y.nodes)
+    for k, (name, y) in enumerate(sweeps):
+        courses.append(_checked_course(name, k, y, offset, radius, settings))
         offset += y.nodes.shape[0]
-    nodes = np.concatenate(all_nodes)
+    nodes = np.concatenate([y.nodes for _, y in sweeps])
     return HexMesh(
         nodes=nodes,
         courses=tuple(courses),
         settings=settings,
         section=section,
         element_size=settings.spacing(radius),
-        seconds=time.perf_counter() - t0,
+        seconds=time.perf_counter() - started,
         stats={"n_nodes": int(nodes.shape[0]), "n_elements": sum(c.n_elements for c in courses)},
     )

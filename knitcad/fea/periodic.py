@@ -29,7 +29,7 @@ Pure numpy.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -40,7 +40,7 @@ from ..geometry.periodic import PeriodicBox, Periods
 from ..geometry.spline import bernstein
 from ..knit.assembly import FabricCentrelines
 from ..solve.periodic_box import CentrelinePiece, centreline_pieces, period_chain
-from .hexmesh import Break, HexMesh, SweepSettings, _YarnSweep, checked_course, sweep_yarn
+from .hexmesh import Break, HexMesh, SweepSettings, _YarnSweep, assemble_hex_mesh, sweep_yarn
 from .section import section_mesh
 
 __all__ = ["PAIR_MATCH", "CellInput", "PeriodicPairs", "cell_contact_pairs", "mesh_periodic_cell", "piece_samples"]
@@ -173,14 +173,10 @@ def mesh_periodic_cell(
         links.append(
             (mine[-1].name, sweeps[mine[-1].name].cap_nodes[1], mine[0].name, sweeps[mine[0].name].cap_nodes[0], 0)
         )
-    offsets, courses, all_nodes, offset = {}, [], [], 0
-    for k, p in enumerate(cell):
-        s = sweeps[p.name]
-        offsets[p.name] = offset
-        courses.append(checked_course(p.name, k, s, offset, radius, settings))
-        all_nodes.append(s.nodes)
-        offset += s.nodes.shape[0]
-    nodes = np.concatenate(all_nodes)
+    mesh = assemble_hex_mesh([(p.name, sweeps[p.name]) for p in cell], radius, settings, section, t0)
+    nodes = mesh.nodes
+    starts = np.cumsum([0, *(sweeps[p.name].nodes.shape[0] for p in cell)])
+    offsets = {p.name: int(o) for p, o in zip(cell, starts)}
     pairs: dict[int, list[np.ndarray]] = {0: [], 1: []}
     worst = 0.0
     for dep, dep_local, ind, ind_local, axis in links:
@@ -200,14 +196,8 @@ def mesh_periodic_cell(
         or np.intersect1d(dependent, np.concatenate([x_pairs[:, 1], y_pairs[:, 1]])).size
     ):
         raise MeshError("mesh: a cut-face node is paired twice (a cut face touches a box edge)")
-    return HexMesh(
-        nodes=nodes,
-        courses=tuple(courses),
-        settings=settings,
-        section=section,
-        element_size=settings.spacing(radius),
-        seconds=time.perf_counter() - t0,
-        stats={"n_nodes": int(nodes.shape[0]), "n_elements": sum(c.n_elements for c in courses)},
+    return replace(
+        mesh,
         periodic=PeriodicPairs(
             box=box,
             x_pairs=x_pairs,
