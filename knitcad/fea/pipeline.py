@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..geometry.centreline import YarnPath
-from ..io.curve import PERIODIC_CSV_HEADER, plot_curve, write_curve_csv
+from ..io.curve import CSV_HEADER, PERIODIC_CSV_HEADER, TENSION_LABELS, plot_curve, write_curve_csv
 from ..params import FabricParams
 from .abaqus import (
     LOST_CONTACT_STRAIN,
@@ -470,39 +470,11 @@ def mesh_fabric(
     lost: tuple[str, float, float] | None = None
     if isinstance(step, TensionStep):
         curve = tension_curve(res, step)
-        files["curve.csv"] = write_curve_csv(out / "curve.csv", curve.strain, curve.force, curve.force_per_width)
-        files["curve.png"] = plot_curve(
-            out / "curve.png",
-            curve.strain,
-            curve.force,
-            across=curve.across,
-            title=f"knitcad {title}: {step.load.value}, {mesh.element_type}",
-        )
     elif isinstance(step, PeriodicStep):
         assert cell is not None
-        curve = periodic_curve(res, step, cell.box.periods)
-        curve, lost = _sane_part(curve, step.strain)
-        files["curve.csv"] = write_curve_csv(
-            out / "curve.csv",
-            curve.strain,
-            curve.force,
-            curve.force_per_width,
-            header=PERIODIC_CSV_HEADER,
-            extra={f"strain_{k}": v for k, v in curve.free_strains.items()},
-        )
-        component = step.load.value.split("-")[1]
-        files["curve.png"] = plot_curve(
-            out / "curve.png",
-            curve.strain,
-            curve.force,
-            across=curve.across,
-            title=f"knitcad {title}, periodic cell: {step.load.value}, {mesh.element_type}",
-            labels=(
-                f"macroscopic strain {component} (%)",
-                "reference-node reaction (N)",
-                f"macroscopic stress N_{component} (N/mm)",
-            ),
-        )
+        curve, lost = _sane_part(periodic_curve(res, step, cell.box.periods), step.strain)
+    if curve is not None:
+        files.update(_curve_files(out, curve, f"knitcad {title}", mesh.element_type, isinstance(step, PeriodicStep)))
     run = MeshRun(
         options=options, mesh=mesh, deck=deck, files=files, mesh_seconds=mesh_seconds, calculix=res, curve=curve
     )
@@ -517,6 +489,28 @@ def mesh_fabric(
     if not res.completed:
         raise SolveStopped(_stop_message(run), run)
     return run
+
+
+def _curve_files(out: Path, curve: ForceStrainCurve, title: str, element_type: str, periodic: bool) -> dict[str, Path]:
+    """``curve.csv`` and ``curve.png`` of a tension test, or of a periodic cell's strain case (``periodic``)."""
+    header, labels, kind = CSV_HEADER, TENSION_LABELS, ""
+    if periodic:
+        c = curve.load.split("-")[1]
+        header, kind = PERIODIC_CSV_HEADER, ", periodic cell"
+        labels = (f"macroscopic strain {c} (%)", "reference-node reaction (N)", f"macroscopic stress N_{c} (N/mm)")
+    extra = {f"strain_{k}": v for k, v in curve.free_strains.items()}
+    csv = write_curve_csv(
+        out / "curve.csv", curve.strain, curve.force, curve.force_per_width, header=header, extra=extra
+    )
+    png = plot_curve(
+        out / "curve.png",
+        curve.strain,
+        curve.force,
+        across=curve.across,
+        title=f"{title}{kind}: {curve.load}, {element_type}",
+        labels=labels,
+    )
+    return {"curve.csv": csv, "curve.png": png}
 
 
 def _sane_part(curve: ForceStrainCurve, strain: float) -> tuple[ForceStrainCurve, tuple[str, float, float] | None]:

@@ -15,7 +15,7 @@ import numpy as np
 from .._types import FloatArray
 from .atomic import atomic_write, write_text
 
-__all__ = ["CSV_HEADER", "PERIODIC_CSV_HEADER", "write_curve_csv", "plot_curve"]
+__all__ = ["CSV_HEADER", "PERIODIC_CSV_HEADER", "TENSION_LABELS", "write_curve_csv", "plot_curve"]
 
 #: The CSV header (units in the names).
 CSV_HEADER = "strain,force_N,force_per_width_N_per_mm"
@@ -23,6 +23,9 @@ CSV_HEADER = "strain,force_N,force_per_width_N_per_mm"
 
 #: The header of a periodic cell's curve: the reference node's reaction and the macroscopic stress.
 PERIODIC_CSV_HEADER = "strain,reaction_force_N,stress_N_per_mm"
+
+#: A tension test's plot axes: the x axis, the left and the right axis.
+TENSION_LABELS = ("nominal strain (%)", "grip force (N)", "force per unit width (N/mm)")
 
 
 def write_curve_csv(
@@ -56,7 +59,7 @@ def plot_curve(
     *,
     across: float,
     title: str,
-    labels: tuple[str, str, str] = ("nominal strain (%)", "grip force (N)", "force per unit width (N/mm)"),
+    labels: tuple[str, str, str] = TENSION_LABELS,
 ) -> Path:
     """Draw force (N, left axis) and force per unit width (N/mm, right axis) over nominal strain (%).
 
