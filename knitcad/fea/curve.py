@@ -123,17 +123,32 @@ def tension_curve(result: CalculixResult, step: TensionStep) -> ForceStrainCurve
         t, fm, ff = t[:n], f[:n, axis], fx[:n, axis]
     else:
         t = fm = ff = np.zeros(0)
-    strain = np.concatenate([[0.0], step.strain * t])
-    force = np.concatenate([[0.0], fm])
-    scale = float(np.abs(fm).max()) if fm.size else 0.0
-    balance = np.abs(fm + ff) / scale if scale > 0 else np.zeros_like(fm)
+    return _from_increments(t, fm, np.abs(fm + ff), step.strain, step.across, step.load.value)
+
+
+def _from_increments(
+    t: FloatArray,
+    force: FloatArray,
+    unbalanced: FloatArray,
+    strain: float,
+    across: float,
+    load: str,
+    free_strains: dict[str, FloatArray] | None = None,
+) -> ForceStrainCurve:
+    """The curve from the converged increments: step times (k,), the load force (k,) and what must vanish (k,).
+
+    The curve starts at (0, 0); ``balance`` is ``unbalanced`` over the largest ``|force|``.
+    """
+    scale = float(np.abs(force).max()) if force.size else 0.0
+    f = np.concatenate([[0.0], force])
     return ForceStrainCurve(
-        strain=strain,
-        force=force,
-        force_per_width=force / step.across,
-        across=step.across,
-        balance=balance,
-        load=step.load.value,
+        strain=np.concatenate([[0.0], strain * t]),
+        force=f,
+        force_per_width=f / across,
+        across=across,
+        balance=unbalanced / scale if scale > 0 else np.zeros_like(unbalanced),
+        load=load,
+        free_strains=free_strains or {},
     )
 
 
@@ -176,7 +191,6 @@ def periodic_curve(result: CalculixResult, step: PeriodicStep, periods: Periods)
     else:
         t = fm = ff = np.zeros(0)
         last = np.zeros(0, dtype=np.int64)
-    scale = float(np.abs(fm).max()) if fm.size else 0.0
     free: dict[str, FloatArray] = {}
     disp = parse_dat_displacements(result.dat_path.read_text(errors="replace")) if result.dat_path.is_file() else {}
     wanted = {"strain-xx": (("REF_Y", 1, "yy", periods.y), ("REF_Y", 0, "xy", periods.y)),
@@ -185,12 +199,4 @@ def periodic_curve(result: CalculixResult, step: PeriodicStep, periods: Periods)
         if name in disp and last.size and (disp[name][1].shape[0] > last.max()):
             u = disp[name][1][last, comp] / length
             free[label] = np.concatenate([[0.0], u])
-    return ForceStrainCurve(
-        strain=np.concatenate([[0.0], step.strain * t]),
-        force=np.concatenate([[0.0], fm]),
-        force_per_width=np.concatenate([[0.0], fm]) / across,
-        across=across,
-        balance=ff / scale if scale > 0 else np.zeros_like(ff),
-        load=step.load.value,
-        free_strains=free,
-    )
+    return _from_increments(t, fm, ff, step.strain, across, step.load.value, free)
