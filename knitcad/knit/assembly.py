@@ -104,8 +104,7 @@ def course_polygon(pattern: Pattern, cells: CellSet, j: int, periodic: bool = Fa
         rows += [left, right]
     interior = np.concatenate(rows)
     if periodic:
-        period = np.array([pattern.n_cols * W, 0.0, 0.0])
-        return np.concatenate([interior[-1:] - period, interior, interior[:2] + period])
+        return _wrap_period(interior, pattern.n_cols * W)
     end_sinker = _mirror_x(rows[-2][0:1], (pattern.n_cols - 0.5) * W)
     # Phantom end points: the cells' exterior link (the node next to the end
     # sinker mirrored in the sinker's plane), so each end leaves along X.
@@ -195,17 +194,23 @@ def tiling(fabric: FabricCentrelines, tiles: int = 3) -> FabricCentrelines:
     courses: list[YarnPath] = []
     for b in range(first, first + tiles):
         for j, c in enumerate(fabric.courses):
-            poly = c.control_points
-            inner = poly[1:-2]
-            shifted = [inner + periods.vector(a, b) for a in range(first, first + tiles)]
-            cp = np.concatenate(
-                [poly[:1] + periods.vector(first, b), *shifted, poly[1:3] + periods.vector(first + tiles, b)]
-            )
+            cp = _over_periods(c.control_points, periods, first, tiles, b)
             courses.append(
                 YarnPath(f"{course_name(j)}@{b}", len(courses), cp, stitch_breaks(fabric.pattern.n_cols * tiles))
             )
     rows = [row * tiles for row in fabric.pattern.rows] * tiles
     return FabricCentrelines(pattern=Pattern(tuple(rows)), params=fabric.params, courses=tuple(courses))
+
+
+def _over_periods(poly: FloatArray, periods: Periods, first: int, count: int, b: int) -> FloatArray:
+    """A periodic course's control polygon (k, 3) over ``count`` X periods from period ``first``, ``b`` Y periods up.
+
+    The polygon holds one period between a node before its start and two
+    after its end (:func:`course_polygon`); the result keeps that layout.
+    """
+    inner = poly[1:-2]
+    parts = [inner + periods.vector(a, b) for a in range(first, first + count)]
+    return np.concatenate([poly[:1] + periods.vector(first, b), *parts, poly[1:3] + periods.vector(first + count, b)])
 
 
 def _periodic_fabric(pattern: Pattern, fabric: FabricCentrelines, polygons: list[FloatArray]) -> FabricCentrelines:
@@ -235,11 +240,7 @@ def repeat_periodic(fabric: FabricCentrelines, nx: int, ny: int) -> FabricCentre
     polygons = []
     for b in range(ny):
         for poly in fabric.polygons:
-            inner = poly[1:-2]
-            parts = [inner + periods.vector(a, b) for a in range(nx)]
-            polygons.append(
-                np.concatenate([poly[:1] + periods.vector(0, b), *parts, poly[1:3] + periods.vector(nx, b)])
-            )
+            polygons.append(_over_periods(poly, periods, 0, nx, b))
     return _periodic_fabric(fabric.pattern.repeated(nx, ny), fabric, polygons)
 
 
@@ -249,11 +250,13 @@ def periodic_part(fabric: FabricCentrelines, pattern: Pattern) -> FabricCentreli
     The inverse of :func:`repeat_periodic` where ``fabric`` does repeat
     ``pattern`` (the caller checks that it does, e.g. by repeating the part back).
     """
-    p = fabric.params
     n = pattern.n_cols
-    period = np.array([n * p.wale_spacing, 0.0, 0.0])
-    polygons = []
-    for poly in fabric.polygons[: pattern.n_rows]:
-        inner = poly[1 : 1 + NODES_PER_STITCH * n]
-        polygons.append(np.concatenate([inner[-1:] - period, inner, inner[:2] + period]))
+    period = n * fabric.params.wale_spacing
+    polygons = [_wrap_period(poly[1 : 1 + NODES_PER_STITCH * n], period) for poly in fabric.polygons[: pattern.n_rows]]
     return _periodic_fabric(pattern, fabric, polygons)
+
+
+def _wrap_period(interior: FloatArray, period: float) -> FloatArray:
+    """One X period's nodes (k, 3) with the node before it and the two after it, as a periodic course holds them."""
+    shift = np.array([period, 0.0, 0.0])
+    return np.concatenate([interior[-1:] - shift, interior, interior[:2] + shift])
