@@ -39,7 +39,7 @@ import time
 from collections.abc import Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -54,6 +54,9 @@ from ..solve.periodic_box import BoxChoice, CentrelinePiece, centreline_pieces, 
 from . import _occ
 from .interference import InterferenceReport, check_interference
 from .solids import CHECK_EPS, SweepError, YarnSolid, bezier_length, sweep_fabric, sweep_piece
+
+if TYPE_CHECKING:
+    from OCP.TopoDS import TopoDS_Shape
 
 __all__ = [
     "FACE_MATCH",
@@ -267,16 +270,47 @@ def _course_pieces(
     return tube, out
 
 
-def _face_records(piece: CellPiece, box: PeriodicBox, radius: float) -> list[tuple[str, _occ.PlanarFace]]:
-    """The planar faces of a piece lying on a box face (to 1e-9 R), with the face's name."""
+def cut_faces(shape: TopoDS_Shape, box: PeriodicBox, radius: float) -> list[tuple[str, _occ.PlanarFace]]:
+    """The planar faces of a solid lying on a box face (to 1e-9 R), with the box face's name."""
     out = []
-    for f in _occ.planar_face_records(piece.solid.shape):
+    for f in _occ.planar_face_records(shape):
         for name, (axis, value) in box.planes.items():
             if (
                 abs(abs(f.normal[axis]) - 1.0) < 1e-9
                 and abs(f.offset * np.sign(f.normal[axis]) - value) < 1e-9 * radius
             ):
                 out.append((name, f))
+    return out
+
+
+def face_partners(
+    faces: Sequence[tuple[str, _occ.PlanarFace]], periods: Periods, radius: float
+) -> list[tuple[list[int], float]]:
+    """For each cut face (box face name, face): the faces that are its translate on the opposite box face.
+
+    A partner's centroid is within :data:`FACE_MATCH` R of the face's plus the
+    period and its area the same to 1e-6. The distance is the largest from
+    the face's boundary, translated, to the partner's boundary (sampled,
+    projected exactly); NaN unless there is exactly one partner.
+    """
+    shift = {"x0": periods.vector(1, 0), "y0": periods.vector(0, 1)}
+    out = []
+    for name, f in faces:
+        low = name in shift
+        other = OPPOSITE[name] if low else next(k for k, v in OPPOSITE.items() if v == name)
+        t = shift[name] if low else -shift[other]
+        partners = [
+            k
+            for k, (n2, g) in enumerate(faces)
+            if n2 == other
+            and np.linalg.norm(g.centroid - f.centroid - t) < FACE_MATCH * radius
+            and abs(g.area - f.area) < 1e-6 * f.area
+        ]
+        d = math.nan
+        if len(partners) == 1:
+            pts = _occ.edge_points(f.face, FACE_SAMPLES) + t
+            d = float(_occ.distance_to_edges(pts, faces[partners[0]][1].face).max())
+        out.append((partners, d))
     return out
 
 
@@ -289,31 +323,19 @@ def match_faces(pieces: Sequence[CellPiece], box: PeriodicBox, radius: float) ->
         A cut face has no partner (centroid within 1e-6 R of its own plus the
         period, same area), or a piece ends on a face without a planar cut there.
     """
-    periods = box.periods
-    shift = {"x0": periods.vector(1, 0), "y0": periods.vector(0, 1)}
-    records = [(p, name, f) for p in pieces for name, f in _face_records(p, box, radius)]
+    records = [(p, name, f) for p in pieces for name, f in cut_faces(p.solid.shape, box, radius)]
     for p in pieces:
         ends = sorted([p.centreline.start_face, p.centreline.end_face])
         got = sorted(name for q, name, _ in records if q is p)
         if got != ends:
             raise CadError(f"{p.solid.name}: ends on the box faces {ends} but has cut faces on {got}")
     out = []
-    for p, name, f in records:
-        low = name in shift
-        t = shift[name if low else next(k for k, v in OPPOSITE.items() if v == name)] * (1.0 if low else -1.0)
-        other = OPPOSITE.get(name) or next(k for k, v in OPPOSITE.items() if v == name)
-        partners = [
-            (q, g)
-            for q, n2, g in records
-            if n2 == other
-            and np.linalg.norm(g.centroid - f.centroid - t) < FACE_MATCH * radius
-            and abs(g.area - f.area) < 1e-6 * f.area
-        ]
+    matches = face_partners([(name, f) for _, name, f in records], box.periods, radius)
+    for (p, name, f), (partners, d) in zip(records, matches):
         if len(partners) != 1:
+            other = OPPOSITE.get(name) or next(k for k, v in OPPOSITE.items() if v == name)
             raise CadError(f"{p.solid.name}: its cut face on {name} has {len(partners)} partners on {other}")
-        q, g = partners[0]
-        pts = _occ.edge_points(f.face, FACE_SAMPLES) + t
-        d = float(_occ.distance_to_edges(pts, g.face).max())
+        q = records[partners[0]][0]
         bez = p.centreline.bezier
         at_start = p.centreline.start_face == name
         centre = bez[0, 0] if at_start else bez[-1, 3]

@@ -11,21 +11,35 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .._types import FloatArray, Progress
 from ..errors import CadError
 from ..geometry.centreline import course_name
+from ..geometry.periodic import PeriodicBox, Periods
 from ..params import DEFAULT_TOLERANCES, Tolerances
 from . import _occ
 from .export import read_step
 from .pairs import PairRecord, judge_pair
+from .periodic import FACE_MATCH, OPPOSITE, cut_faces, face_partners
 
-__all__ = ["SolidCheck", "StepReadError", "StepValidationReport", "validate_step_file"]
+if TYPE_CHECKING:
+    from OCP.TopoDS import TopoDS_Shape
+
+__all__ = ["PERIOD_EXTENT", "SolidCheck", "StepReadError", "StepValidationReport", "validate_step_file"]
+
+#: How far (in R, or mm without a radius) a periodic cell's solids may reach past its cut planes: the
+#: kernel's bounding boxes add the shape tolerance (1e-7 mm) each side.
+PERIOD_EXTENT = 1e-4
+
+#: A periodic cell's piece names (:func:`knitcad.solve.periodic_box.piece_name`): the course, then where from.
+_PIECE = re.compile(r"^course_(\d+)(_from_above|_from_below)?(_p\d+)?$")
 
 
 class StepReadError(CadError):
@@ -61,7 +75,7 @@ class StepValidationReport:
     path : str
         The file.
     expected_solids : int
-        Courses of the pattern.
+        Courses of the pattern (for a periodic cell, the fewest solids it can hold).
     solids : tuple of SolidCheck
         One verdict per solid in the file.
     pairs : tuple of PairRecord
@@ -74,6 +88,14 @@ class StepValidationReport:
         Time taken.
     notes : tuple of str
         Remarks that are not failures.
+    periods : Periods, optional
+        A periodic cell's periods (the check was asked for a cell).
+    box : PeriodicBox, optional
+        The cell box found from its cut planes.
+    cut_faces : int
+        The cell's cut faces, each paired with its translate.
+    max_face_distance : float
+        Largest distance from a cut face's boundary, translated, to its partner's (mm).
     """
 
     path: str
@@ -84,6 +106,10 @@ class StepValidationReport:
     failures: tuple[str, ...]
     seconds: float
     notes: tuple[str, ...] = field(default_factory=tuple)
+    periods: Periods | None = None
+    box: PeriodicBox | None = None
+    cut_faces: int = 0
+    max_face_distance: float = 0.0
 
     @property
     def passed(self) -> bool:
@@ -96,6 +122,10 @@ class StepValidationReport:
             "path": self.path,
             "passed": self.passed,
             "expected_solids": self.expected_solids,
+            "periods": self.periods.as_dict() if self.periods is not None else None,
+            "box": self.box.as_dict() if self.box is not None else None,
+            "cut_faces": self.cut_faces,
+            "max_face_distance": self.max_face_distance,
             "solids": [
                 {
                     "name": s.name,
@@ -121,6 +151,110 @@ def _boxes_overlap(a: FloatArray | None, b: FloatArray | None) -> bool:
     return bool(np.all(a[0] <= b[1]) and np.all(b[0] <= a[1]))
 
 
+def _name_failures(names: Sequence[str], n_courses: int, periodic: bool) -> list[str]:
+    """What is wrong with the solids' names (all given): the courses in order, or a cell's pieces."""
+    if not periodic:
+        expected = [course_name(j) for j in range(len(names))]
+        if list(names) != expected:
+            return [
+                "solid names are " + ", ".join(n or "(unnamed)" for n in names) + "; expected " + ", ".join(expected)
+            ]
+        return []
+    out = []
+    bad = [n or "(unnamed)" for n in names if not _PIECE.match(n)]
+    if bad:
+        out.append(
+            "solid names " + ", ".join(bad) + " are not a cell's pieces (course_NN, course_NN_pK, "
+            "course_NN_from_above, course_NN_from_below, each with _pK when split)"
+        )
+    doubled = sorted({n for n in names if names.count(n) > 1})
+    if doubled:
+        out.append("solid names repeat: " + ", ".join(doubled))
+    present = {int(m.group(1)) for m in map(_PIECE.match, names) if m}
+    missing = [course_name(j) for j in range(n_courses) if j not in present]
+    extra = [course_name(j) for j in sorted(present) if j >= n_courses]
+    if missing:
+        out.append(
+            f"no piece of {', '.join(missing)} (the pattern has {n_courses} course{'s' if n_courses != 1 else ''})"
+        )
+    if extra:
+        out.append(f"pieces of {', '.join(extra)}, a course the pattern has not (it has {n_courses})")
+    return out
+
+
+def _cut_planes(shapes: Sequence[TopoDS_Shape], axis: int) -> list[float]:
+    """Where the solids' planar faces normal to ``axis`` lie (the cell's cut planes)."""
+    return [
+        float(f.offset * np.sign(f.normal[axis]))
+        for shape in shapes
+        for f in _occ.planar_face_records(shape)
+        if abs(abs(f.normal[axis]) - 1.0) < 1e-9
+    ]
+
+
+@dataclass(frozen=True)
+class _CellCheck:
+    """The box found from a cell's cut planes, its paired cut faces and what failed."""
+
+    box: PeriodicBox | None
+    cut_faces: int
+    max_face_distance: float
+    failures: list[str]
+
+
+def _check_cell(
+    shapes: Sequence[TopoDS_Shape], labels: Sequence[str], boxes: Sequence[FloatArray], periods: Periods, radius: float
+) -> _CellCheck:
+    """Check a periodic cell's cut planes and faces (see :func:`validate_step_file`).
+
+    Cut at two X planes a period apart (and two Y planes where cut in Y),
+    nothing past them, every cut face's translate a cut face on the opposite plane.
+    """
+    lo = np.min([b[0] for b in boxes], axis=0)
+    hi = np.max([b[1] for b in boxes], axis=0)
+    tol = PERIOD_EXTENT * radius
+    corner, failures = [], []
+    for axis, period, flag in ((0, periods.x, "--wale-spacing"), (1, periods.y, "--course-spacing")):
+        planes = _cut_planes(shapes, axis)
+        name = "XY"[axis]
+        if not planes and axis == 0:
+            return _CellCheck(
+                None, 0, 0.0, ["no solid has a planar face normal to X: a cell's yarns are cut at its X faces"]
+            )
+        a, b = (min(planes), max(planes)) if planes else (float(lo[axis]), float(lo[axis]) + period)
+        if planes and abs(b - a - period) > FACE_MATCH * radius:
+            failures.append(
+                f"the cut planes normal to {name} are {b - a:.9g} mm apart but the period is {period:.9g} mm: "
+                f"give the --pattern and {flag} the cell was built with"
+            )
+        elif lo[axis] < a - tol or hi[axis] > a + period + tol:
+            failures.append(
+                f"the solids span {lo[axis]:.6g} to {hi[axis]:.6g} mm in {name}, past the cell's "
+                f"{a:.6g} to {a + period:.6g} mm: give the --pattern and {flag} the cell was built with"
+            )
+        corner.append(a)
+    if failures:
+        return _CellCheck(None, 0, 0.0, failures)
+    box = PeriodicBox(corner[0], corner[1], periods)
+    faces = [(label, name, f) for shape, label in zip(shapes, labels) for name, f in cut_faces(shape, box, radius)]
+    worst = 0.0
+    for (label, name, _), (partners, d) in zip(faces, face_partners([(n, f) for _, n, f in faces], periods, radius)):
+        other = OPPOSITE.get(name) or next(k for k, v in OPPOSITE.items() if v == name)
+        if len(partners) != 1:
+            failures.append(f"{label}: its cut face on {name} has {len(partners)} partners on {other}")
+        elif d > FACE_MATCH * radius:
+            failures.append(f"{label}: its cut face on {name} misses its partner's boundary by {d:.3g} mm")
+        else:
+            worst = max(worst, d)
+    return _CellCheck(box, len(faces), worst, failures)
+
+
+def _pair_jobs(boxes: Sequence[FloatArray]) -> list[tuple[int, int]]:
+    """(i, j), i < j: the solids whose bounding boxes overlap."""
+    n = len(boxes)
+    return [(i, j) for i in range(n) for j in range(i + 1, n) if _boxes_overlap(boxes[i], boxes[j])]
+
+
 def validate_step_file(
     path: str | os.PathLike[str],
     n_courses: int,
@@ -128,6 +262,7 @@ def validate_step_file(
     *,
     radius: float | None = None,
     progress: Progress | None = None,
+    periods: Periods | None = None,
 ) -> StepValidationReport:
     """Check that ``path`` holds ``n_courses`` valid, closed, non-overlapping solids.
 
@@ -140,6 +275,18 @@ def validate_step_file(
     ``tolerances.overlap_depth * radius``. Pairwise booleans are skipped (and
     that is a failure) when the solid count is wrong or a solid is invalid.
 
+    With ``periods`` the file is a periodic cell (``knitcad build
+    --periodic``): it holds at least one piece per course, named as the
+    cell's pieces are (``course_00_p1``, ``course_00_from_below`` ...); its
+    planar faces normal to X lie on two planes one X period apart (to
+    :data:`~knitcad.cad.periodic.FACE_MATCH` R; likewise in Y where it is
+    cut in Y), no solid reaches past those planes (to
+    :data:`PERIOD_EXTENT` R), and every cut face has exactly one partner on
+    the opposite plane, its translate by the period (as the build checks
+    them: :func:`~knitcad.cad.periodic.face_partners`). A cell contained in
+    its box cannot overlap the neighbouring cells' solids (their boxes
+    share only faces), so the booleans run within the cell.
+
     Raises :class:`StepReadError` (a :class:`~knitcad.errors.CadError`)
     when the file is missing, not STEP or unreadable (from :func:`read_step`);
     every other problem is a failure in the report.
@@ -151,19 +298,20 @@ def validate_step_file(
         raise StepReadError(str(exc)) from exc
     failures: list[str] = []
     notes: list[str] = []
+    periodic = periods is not None
+    cell: _CellCheck | None = None
 
-    if len(entries) != n_courses:
+    if len(entries) < n_courses if periodic else len(entries) != n_courses:
         failures.append(
             f"the file holds {len(entries)} solid{'s' if len(entries) != 1 else ''} "
             f"but the pattern has {n_courses} course{'s' if n_courses != 1 else ''}"
+            + (" (a cell holds at least one piece of each)" if periodic else "")
         )
     names = [name for name, _ in entries]
     if any(names):
-        expected = [course_name(j) for j in range(len(entries))]
-        if names != expected:
-            failures.append(
-                "solid names are " + ", ".join(n or "(unnamed)" for n in names) + "; expected " + ", ".join(expected)
-            )
+        failures += _name_failures(names, n_courses, periodic)
+    elif periodic:
+        notes.append("the file names no solids: which course each piece belongs to is not checked")
     else:
         notes.append("the file names no solids: they are taken as course_00 ... in file order")
         names = [course_name(j) for j in range(len(entries))]
@@ -171,7 +319,6 @@ def validate_step_file(
     labels = []
     for j, name in enumerate(names):
         labels.append(name if name and names.count(name) == 1 else f"{name or '(unnamed)'}#{j}")
-
     solids: list[SolidCheck] = []
     n = len(entries)
     if progress is not None:
@@ -203,19 +350,19 @@ def validate_step_file(
     if skipped:
         notes.append("pairwise interference check skipped: fix the failures above first")
     else:
-        boxes: list[FloatArray | None] = []
+        boxes: list[FloatArray] = []
         for (_, shape), label in zip(entries, labels):
             try:
                 boxes.append(_occ.bounding_box(shape))
             except CadError as exc:
-                boxes.append(None)
                 failures.append(f"{label}: {exc}")
-        todo = [
-            (i, j)
-            for i in range(n)
-            for j in range(i + 1, n)
-            if boxes[i] is not None and boxes[j] is not None and _boxes_overlap(boxes[i], boxes[j])
-        ]
+        if not failures and periods is not None:
+            cell = _check_cell([e[1] for e in entries], labels, boxes, periods, radius if radius is not None else 1.0)
+            failures += cell.failures
+        todo = [] if failures else _pair_jobs(boxes)
+        if failures:
+            notes.append("pairwise interference check skipped: fix the failures above first")
+            skipped = True
         if progress is not None:
             progress("interference", 0, len(todo))
         for k, (i, j) in enumerate(todo):
@@ -252,4 +399,8 @@ def validate_step_file(
         failures=tuple(failures),
         seconds=time.perf_counter() - t_start,
         notes=tuple(notes),
+        periods=periods,
+        box=cell.box if cell is not None else None,
+        cut_faces=cell.cut_faces if cell is not None else 0,
+        max_face_distance=cell.max_face_distance if cell is not None else 0.0,
     )

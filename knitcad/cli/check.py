@@ -1,4 +1,4 @@
-"""``knitcad check``: validate a STEP file, one valid closed solid per course and no overlaps."""
+"""``knitcad check``: validate a STEP file, one valid closed solid per course (or a cell's pieces) and no overlaps."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import GeometryError, UsageError
+from ..geometry.periodic import Periods
 from ..io.atomic import dumps
 from ..params import DEFAULT_TOLERANCES
 from .common import fmt, params_from, pattern_from, short_failures, table
@@ -26,10 +27,17 @@ def register(sub: Any, shared: SharedOptions) -> None:
         description="Read FILE.step and check that it holds one valid, closed solid per course of "
         "the pattern (named course_00, course_01, ... if named), then run a boolean "
         "common between every two solids whose bounding boxes overlap. Prints a table; "
-        "exits 1 if anything fails. The parameter options are only validated (the "
-        "geometry comes from the file).",
+        "exits 1 if anything fails. The geometry comes from the file; the radius sets the "
+        "overlap depth criterion, and with --periodic the pattern and spacings give the periods.",
     )
     c.add_argument("file", metavar="FILE.step", help="the STEP file to check")
+    c.add_argument(
+        "--periodic",
+        action="store_true",
+        help="the file is a periodic cell (knitcad build --periodic): at least one piece per course, "
+        "spanning the periods n W x m C; each solid is also checked against the neighbouring cells' "
+        "solids (the file's, translated by the periods)",
+    )
     c.add_argument("--json", action="store_true", help="print the result as JSON instead of a table")
     c.set_defaults(func=run)
 
@@ -55,14 +63,24 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
     progress = ProgressPrinter(err, quiet=quiet)
     try:
-        rep = validate_step_file(path, pattern.n_rows, DEFAULT_TOLERANCES, radius=params.yarn_radius, progress=progress)
+        rep = validate_step_file(
+            path,
+            pattern.n_rows,
+            DEFAULT_TOLERANCES,
+            radius=params.yarn_radius,
+            progress=progress,
+            periods=Periods(pattern.n_cols * params.wale_spacing, pattern.n_rows * params.course_spacing)
+            if args.periodic
+            else None,
+        )
     except StepReadError as exc:  # the file could not be read as STEP at all
         raise UsageError(str(exc)) from None
     if args.json:
         print(dumps(rep.as_dict()), file=out)
     elif not quiet:
+        cell = f", periodic cell {rep.periods.x:g} x {rep.periods.y:g} mm" if rep.periods is not None else ""
         print(
-            f"{path}: {len(rep.solids)} solid(s), pattern {pattern.to_string()} has {pattern.n_rows} course(s)",
+            f"{path}: {len(rep.solids)} solid(s), pattern {pattern.to_string()} has {pattern.n_rows} course(s){cell}",
             file=out,
         )
         table(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -9,8 +10,10 @@ import numpy as np
 import pytest
 
 import knitcad
-from knitcad.cad import _occ, read_iges, read_step
+from knitcad.cad import StepWriter, _occ, export_step, read_iges, read_step, validate_step_file
 from knitcad.cad.periodic import FACE_MATCH
+from knitcad.cli import main
+from knitcad.geometry.periodic import Periods
 
 R = knitcad.FabricParams().yarn_radius
 
@@ -94,6 +97,43 @@ def test_files_carry_one_named_solid_per_piece(model, tmp_path) -> None:
     rep = model.report()
     assert rep["periodic"]["max_face_distance"] <= FACE_MATCH * R
     assert [p["name"] for p in rep["periodic"]["pieces"]] == names
+
+
+def _periods(model, wale_spacing: float | None = None) -> Periods:
+    p = model.pattern
+    return Periods(p.n_cols * (wale_spacing or model.params.wale_spacing), p.n_rows * model.params.course_spacing)
+
+
+def test_a_written_cell_passes_the_file_check_of_a_cell(model, tmp_path, capsys) -> None:
+    """``knitcad check --periodic``: from the file alone, the box, every cut face paired, no overlaps."""
+    step = model.export_step(tmp_path / "cell.step")
+    capsys.readouterr()
+    assert main(["check", str(step), "--pattern", model.pattern.to_string(), "--periodic", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["passed"] and rep["periods"] == _periods(model).as_dict()
+    # Each piece is cut at both its ends, each cut face paired with its translate (as the build measured).
+    assert rep["cut_faces"] == 2 * len(model.solids)
+    assert rep["max_face_distance"] <= FACE_MATCH * R
+    assert [s["name"] for s in rep["solids"]] == [s.name for s in model.solids]
+    # The box from the file's cut planes is the build's, to the STEP file's printed digits.
+    b = model.box.box
+    np.testing.assert_allclose(rep["box"]["min"], [b.x0, b.y0], atol=1e-9)
+    # The same file is no fabric of one solid per course.
+    assert not validate_step_file(step, model.pattern.n_rows, radius=R).passed
+
+
+def test_the_file_check_of_a_cell_names_what_is_wrong(model, tmp_path) -> None:
+    """A piece moved 0.01 mm, or the wrong wale spacing given: the check fails and says which."""
+    solids = list(model.solids)
+    moved = dataclasses.replace(solids[0], shape=_occ.translated(solids[0].shape, np.array([0.0, 0.0, 0.01])))
+    step = export_step([moved, *solids[1:]], tmp_path / "moved.step", writer=StepWriter.OCCT)
+    rep = validate_step_file(step, model.pattern.n_rows, radius=R, periods=_periods(model))
+    assert not rep.passed and rep.pairs_skipped
+    assert any(f.startswith(f"{solids[0].name}: its cut face on") and "0 partners" in f for f in rep.failures)
+    good = model.export_step(tmp_path / "cell.step")
+    wrong = validate_step_file(good, model.pattern.n_rows, radius=R, periods=_periods(model, 21.0))
+    assert not wrong.passed and "--wale-spacing" in wrong.failures[0]
+    assert main(["check", str(good), "-p", model.pattern.to_string(), "--periodic", "-W", "21", "-q"]) == 1
 
 
 @pytest.mark.slow
