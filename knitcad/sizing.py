@@ -64,6 +64,16 @@ COSTS: dict[Stage, StageCost] = {
     Stage.PREVIEW: StageCost(0.004, 0.1),
     Stage.MESH: StageCost(0.5, 4.0),
 }
+#: A periodic cell's stages where they cost more than a free fabric's, per stitch of the repeat: its
+#: pieces are split from the tubes and their cut faces paired (solids), the interference check and the
+#: preview run on the cell tiled 3 x 3. From ``knitcad build jersey:1x1|seed:2x2|paper|jersey:8x8
+#: --periodic --workers 1`` (report.json timings: solids 0.39-0.83 s a stitch, interference 0.30-0.55 s,
+#: preview 0.09-0.77 s, the dearest taken; peak memory 765 MB at 8 x 8, about 4 MB a stitch).
+PERIODIC_COSTS: dict[Stage, StageCost] = {
+    Stage.SOLIDS: StageCost(0.8, 4.0),
+    Stage.INTERFERENCE: StageCost(0.55, 4.0),
+    Stage.PREVIEW: StageCost(0.75, 1.0),
+}
 #: One local boolean of the interference check (own-face windows at a near
 #: point; only where the centreline distance proves nothing, or with
 #: ``--strict-cad`` at every near pair), and one analyzer run per 16 stitches.
@@ -94,8 +104,8 @@ class Estimate:
     stages: tuple[Stage, ...]
 
 
-def estimate(stitches: int, stages: tuple[Stage, ...]) -> Estimate:
-    """Estimate a run of ``stages`` on a fabric of ``stitches`` stitches.
+def estimate(stitches: int, stages: tuple[Stage, ...], *, periodic: bool = False) -> Estimate:
+    """Estimate a run of ``stages`` on a fabric of ``stitches`` stitches (a periodic cell's repeat if ``periodic``).
 
     Time adds up over the stages; memory is the fixed part plus the most any
     one stage holds on top of the centrelines (stages release their work).
@@ -106,14 +116,17 @@ def estimate(stitches: int, stages: tuple[Stage, ...]) -> Estimate:
         Columns times rows.
     stages : tuple of Stage
         What the run does.
+    periodic : bool
+        The fabric is a periodic cell (:data:`PERIODIC_COSTS` where they differ).
 
     Returns
     -------
     Estimate
         Seconds and megabytes.
     """
-    seconds = FIXED.seconds + stitches * sum(COSTS[s].seconds for s in stages)
-    held = max((COSTS[s].megabytes for s in stages), default=0.0)
+    costs = {**COSTS, **PERIODIC_COSTS} if periodic else COSTS
+    seconds = FIXED.seconds + stitches * sum(costs[s].seconds for s in stages)
+    held = max((costs[s].megabytes for s in stages), default=0.0)
     return Estimate(stitches, seconds, FIXED.megabytes + stitches * held, tuple(stages))
 
 

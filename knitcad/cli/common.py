@@ -103,8 +103,9 @@ def check_workers(args: argparse.Namespace) -> None:
 
 def check_size(args: argparse.Namespace, pattern: Pattern, stages: tuple[Stage, ...]) -> None:
     """Refuse a run the size estimate says is too large, unless ``--force-size``."""
-    est = sizing.estimate(pattern.n_cols * pattern.n_rows, stages)
-    what = f"pattern {pattern.n_cols} x {pattern.n_rows}"
+    periodic = bool(getattr(args, "periodic", False))
+    est = sizing.estimate(pattern.n_cols * pattern.n_rows, stages, periodic=periodic)
+    what = f"{'periodic cell' if periodic else 'pattern'} {pattern.n_cols} x {pattern.n_rows}"
     sizing.check_size(est, what=what, force=bool(getattr(args, "force_size", False)))
 
 

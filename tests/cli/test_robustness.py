@@ -213,6 +213,19 @@ def test_too_large_a_pattern_is_refused_before_any_work(tmp_path, capsys, error_
     assert "250,000 stitches" in error_line(capsys.readouterr().err)
 
 
+def test_a_periodic_cell_is_sized_by_its_dearer_stages(tmp_path, capsys, error_line) -> None:
+    """A 100 x 100 repeat: about 14 min as a free fabric, about 6 h as a cell (pieces, tiled check, preview)."""
+    from knitcad.sizing import MAX_SECONDS, Stage, estimate
+
+    stages = (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.PREVIEW, Stage.SOLIDS, Stage.INTERFERENCE, Stage.STEP)
+    assert estimate(10_000, stages).seconds < MAX_SECONDS < estimate(10_000, stages, periodic=True).seconds
+    out = tmp_path / "out"
+    assert main(["build", "jersey:100x100", "--periodic", "--out", str(out)]) == 2
+    line = error_line(capsys.readouterr().err)
+    assert "periodic cell 100 x 100" in line and "--force-size" in line
+    assert not out.exists()
+
+
 def test_check_fails_a_step_file_whose_solids_overlap(synth, tmp_path, capsys, error_line) -> None:
     from knitcad.cad import export_step, sweep_fabric
 
