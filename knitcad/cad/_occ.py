@@ -241,6 +241,16 @@ def bounding_box(shape: TopoDS_Shape) -> FloatArray:
     return np.array([[xmin, ymin, zmin], [xmax, ymax, zmax]])
 
 
+def rough_bounding_box(shape: TopoDS_Shape) -> FloatArray:
+    """A box (2, 3) that holds ``shape``, possibly loosely (``BRepBndLib.Add``: fast, from the poles)."""
+    box = Bnd_Box()
+    BRepBndLib.Add_s(shape, box, False)
+    if box.IsVoid():
+        raise CadError("empty bounding box")
+    xmin, ymin, zmin, xmax, ymax, zmax = box.Get()
+    return np.array([[xmin, ymin, zmin], [xmax, ymax, zmax]])
+
+
 def _shape_list(shape: TopoDS_Shape) -> TopTools_ListOfShape:
     out = TopTools_ListOfShape()
     out.Append(shape)
@@ -587,7 +597,7 @@ def split_by_planes(
     """
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
-    box = bounding_box(solid)
+    box = rough_bounding_box(solid)  # only its centre is used: the planes reach half_size from it
     centre = 0.5 * (box[0] + box[1])
     tools = TopTools_ListOfShape()
     for off in np.asarray(offsets, dtype=float).tolist():

@@ -50,7 +50,14 @@ from ..geometry.periodic import PeriodicBox, Periods
 from ..knit.assembly import FabricCentrelines, tiling
 from ..params import DEFAULT_TOLERANCES, Tolerances
 from ..solve.centreline_checks import CentrelineReport, measure_centrelines
-from ..solve.periodic_box import BoxChoice, CentrelinePiece, centreline_pieces, chain_point, period_chain
+from ..solve.periodic_box import (
+    BoxChoice,
+    CentrelinePiece,
+    centreline_pieces,
+    chain_point,
+    period_chain,
+    plane_crossings,
+)
 from . import _occ
 from .interference import InterferenceReport, check_interference
 from .solids import CHECK_EPS, SweepError, YarnSolid, bezier_length, sweep_fabric, sweep_piece
@@ -214,9 +221,11 @@ def _course_pieces(
     periods = box.periods
     chain = period_chain(path, periods)
     tube = sweep_piece(chain, radius, f"{course_name(j)}_period", j, tolerances=tolerances)
-    lo, hi = _occ.bounding_box(tube.shape)
+    # The planes the centreline crosses: the box keeps every other plane clear of the tube (it may meet
+    # a yarn only where the yarn crosses it steeply), and the count of parts is checked below.
+    lo, hi = chain.reshape(-1, 3).min(axis=0) - radius, chain.reshape(-1, 3).max(axis=0) + radius
     ks = range(math.floor((lo[1] - box.y0) / periods.y), math.ceil((hi[1] - box.y0) / periods.y) + 1)
-    planes = np.array([box.y0 + k * periods.y for k in ks if lo[1] < box.y0 + k * periods.y < hi[1]])
+    planes = np.array([box.y0 + k * periods.y for k in ks if plane_crossings(chain, 1, box.y0 + k * periods.y).size])
     half = 2.0 * float(np.max(hi - lo)) + 10.0 * radius
     parts = _occ.split_by_planes(tube.shape, np.array([0.0, 1.0, 0.0]), planes, half) if planes.size else [tube.shape]
     mine = [p for p in pieces if p.course == j]
@@ -225,10 +234,12 @@ def _course_pieces(
     total = 0.0
     out = []
     used: set[int] = set()
+    rough = [_occ.rough_bounding_box(s) for s in parts]
     for cp in mine:
         # The piece's own centreline midpoint, where the course is stored, picks its part.
         point = chain_point(chain, 0.5 * (cp.u0 + cp.u1))
-        hits = [k for k, s in enumerate(parts) if k not in used and _occ.inside(s, point)]
+        near = [k for k, b in enumerate(rough) if k not in used and np.all(b[0] <= point) and np.all(point <= b[1])]
+        hits = [k for k in near if _occ.inside(parts[k], point)]
         if len(hits) != 1:
             raise SweepError(cp.name, "solid", f"its centreline lies in {len(hits)} of the split solids")
         used.add(hits[0])

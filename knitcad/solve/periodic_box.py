@@ -74,11 +74,17 @@ def _power(chain: FloatArray, axis: int) -> FloatArray:
 def plane_crossings(chain: FloatArray, axis: int, value: float) -> FloatArray:
     """Chain parameters (segment + local t) where coordinate ``axis`` equals ``value``: sorted (k,) float.
 
-    Exact roots of each segment's cubic, polished by Newton's method.
+    Exact roots of each segment's cubic, polished by Newton's method. Only
+    the segments whose control points straddle ``value`` are solved: a
+    Bezier segment lies in their convex hull, so no other can cross.
     """
     coef = _power(chain, axis)
+    b = chain[:, :, axis]
+    slack = 1e-9 * (1.0 + abs(value))
+    straddle = np.flatnonzero((b.min(axis=1) <= value + slack) & (b.max(axis=1) >= value - slack))
     out = []
-    for s, c in enumerate(coef):
+    for s in straddle.tolist():
+        c = coef[s]
         roots = (
             np.roots([c[3], c[2], c[1], c[0] - value]) if abs(c[3]) > 1e-14 else np.roots([c[2], c[1], c[0] - value])
         )
