@@ -195,7 +195,9 @@ class FabricModel:
         if not self.periodic:
             raise UsageError("only a periodic cell has a cell box: build with periodic=True")
         if self._box is None:
+            t0 = time.perf_counter()
             self._box = choose_box(self.yarns, np.array([c.point for c in self.geometry.contacts]))
+            self.timings["box"] = time.perf_counter() - t0
         return self._box
 
     # -- CAD stages -------------------------------------------------------

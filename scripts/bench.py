@@ -2,7 +2,7 @@
 """End-to-end benchmark: time and peak memory per stage, by fabric size, each size in a fresh process.
 
     python scripts/bench.py [--sizes 4 8 16 32 64] [--kinds jersey random] [--workers N]
-                            [--paper-runs 3] [--out docs/bench]
+                            [--paper-runs 3] [--out docs/bench] [--periodic]
 
 Two measurements:
 
@@ -17,6 +17,12 @@ Two measurements:
    its workers (sampled from /proc every 50 ms), the files' sizes, and the
    per-stitch cost: (process wall time - null process) / stitches, where the
    null process is the same child doing only its start-up and exit.
+
+With ``--periodic`` the patterns are repeats of periodic cells (``build(...,
+periodic=True)``): solids are the cell's pieces (the box chosen, the tubes
+split, the cut faces paired), interference the 3 x 3 tiling's check, and
+the preview (the tiling) is timed too; the per-stitch costs of
+``knitcad.sizing.PERIODIC_COSTS`` come from here.
 
 Prints a markdown table; writes ``OUT.json`` (every row) and ``OUT.png``
 (log-log: per-stitch cost and total time against stitches).
@@ -35,7 +41,18 @@ import tempfile
 import time
 from pathlib import Path
 
-STAGES = ("startup", "cells", "relax", "geometry_checks", "solids", "interference", "export_step", "export_iges")
+STAGES = (
+    "startup",
+    "cells",
+    "relax",
+    "geometry_checks",
+    "box",
+    "solids",
+    "interference",
+    "export_step",
+    "export_iges",
+    "preview",
+)
 
 
 def pattern_for(kind: str, n: int, seed: int = 1) -> str:
@@ -47,8 +64,11 @@ def pattern_for(kind: str, n: int, seed: int = 1) -> str:
     return random_pattern(n, n, seed=seed + n).to_string()
 
 
-def child(kind: str, n: int, workers: int | None) -> dict:
-    """One fabric, in this (fresh) process: stages, memory, sizes (n = 0: start-up only)."""
+def child(kind: str, n: int, workers: int | None, periodic: bool = False) -> dict:
+    """One fabric (a periodic cell's repeat if ``periodic``), in this (fresh) process: stages, memory, sizes.
+
+    n = 0: start-up only.
+    """
     import resource
 
     t0 = time.perf_counter()
@@ -63,7 +83,7 @@ def child(kind: str, n: int, workers: int | None) -> dict:
     from knitcad.solve.kernels import warm_up
 
     warm_up()
-    row: dict = {"kind": kind, "n": n, "stitches": n * n}
+    row: dict = {"kind": kind, "n": n, "stitches": n * n, "periodic": periodic}
     row["t_startup"] = time.perf_counter() - t0
     if n == 0:
         row["mem_main_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
@@ -72,12 +92,14 @@ def child(kind: str, n: int, workers: int | None) -> dict:
     row["workers"] = getattr(pool, "workers", 1)
     try:
         with pool, tempfile.TemporaryDirectory() as tmp:
-            f = knitcad.build(pattern_for(kind, n), executor=pool, force_size=True)
+            f = knitcad.build(pattern_for(kind, n), executor=pool, force_size=True, periodic=periodic)
             solids = f.solids
             rep = f.interference()
             row["passed"] = rep.passed
             step = f.export_step(Path(tmp) / "f.step")
             iges = f.export_iges(Path(tmp) / "f.iges")
+            if periodic:  # the tiled preview is a stage of the cell's job (sizing counts it)
+                f.render_preview(Path(tmp) / "preview.png")
             row["step_mb"] = step.stat().st_size / 1e6
             row["iges_mb"] = iges.stat().st_size / 1e6
             row["spans"] = sum(s.tube.spans for s in solids if s.tube is not None)
@@ -118,11 +140,13 @@ def _tree_rss_mb(root: int) -> float:
     return sum(rss.get(p, 0.0) for p in tree)
 
 
-def run_child(kind: str, n: int, workers: int | None) -> dict:
+def run_child(kind: str, n: int, workers: int | None, periodic: bool = False) -> dict:
     """Run :func:`child` in a fresh interpreter; add its wall time and the tree's peak memory."""
     cmd = [sys.executable, __file__, "--child", kind, str(n)]
     if workers is not None:
         cmd += ["--workers", str(workers)]
+    if periodic:
+        cmd += ["--periodic"]
     t0 = time.perf_counter()
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True)
@@ -218,10 +242,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=None, help="worker processes (default: all CPUs, as the CLI)")
     ap.add_argument("--paper-runs", type=int, default=3, help="runs of `knitcad build` on the default (0: skip)")
     ap.add_argument("--out", default="docs/bench", help="OUT.json and OUT.png are written")
+    ap.add_argument("--periodic", action="store_true", help="periodic cells of N x N repeats (see above)")
     ap.add_argument("--child", nargs=2, metavar=("KIND", "N"), help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
-        print("BENCH " + json.dumps(child(a.child[0], int(a.child[1]), a.workers)), flush=True)
+        print("BENCH " + json.dumps(child(a.child[0], int(a.child[1]), a.workers, a.periodic)), flush=True)
         return 0
     result: dict = {"machine": {"cpus": os.cpu_count(), "load_before": os.getloadavg()}, "rows": []}
     if a.paper_runs:
@@ -233,7 +258,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"null process (start-up and exit): {null:.2f} s", flush=True)
     for kind in a.kinds:
         for n in a.sizes:
-            row = run_child(kind, n, a.workers)
+            row = run_child(kind, n, a.workers, a.periodic)
             if "error" not in row:
                 row["per_stitch"] = (row["t_process"] - null) / row["stitches"]
             result["rows"].append(row)

@@ -566,7 +566,7 @@ def _assemble(
         normals = np.array([c["normal"] for c in info], dtype=float)
         normals /= np.linalg.norm(normals, axis=1, keepdims=True)
         areas = np.array([c["area"] for c in info], dtype=float)
-        key = [tuple(np.round(c, 6)) for c in centres]
+        key: list[tuple[float, ...]] = [tuple(row) for row in np.round(centres, 6).tolist()]
         perm2 = sorted(range(2), key=lambda j: key[j])
         cap_nodes = [cap_nodes[j] for j in perm2]
         centres, normals, areas = centres[perm2], normals[perm2], areas[perm2]
