@@ -65,14 +65,19 @@ COSTS: dict[Stage, StageCost] = {
     Stage.MESH: StageCost(0.5, 4.0),
 }
 #: A periodic cell's stages where they cost more than a free fabric's, per stitch of the repeat: its
-#: pieces are split from the tubes and their cut faces paired (solids), the interference check and the
-#: preview run on the cell tiled 3 x 3. From ``knitcad build jersey:1x1|seed:2x2|paper|jersey:8x8
-#: --periodic --workers 1`` (report.json timings: solids 0.39-0.83 s a stitch, interference 0.30-0.55 s,
-#: preview 0.09-0.77 s, the dearest taken; peak memory 765 MB at 8 x 8, about 4 MB a stitch).
+#: pieces are split from the tubes and their cut faces paired (solids, the box's choice included), the
+#: interference check and the preview run on the cell tiled 3 x 3, and the relaxation sees periodic
+#: images. From ``python scripts/bench.py --periodic --sizes 1 2 4 8 16 --kinds jersey random
+#: --paper-runs 0 --workers 1`` (docs/bench_periodic.json) and ``knitcad build seed:2x2|paper|jersey:8x8
+#: --periodic --workers 1``, the dearest at 16 stitches and more: solids 0.16-0.27 s a stitch,
+#: interference 0.22-0.31 s, preview 0.02-0.08 s at 64 stitches and more (a small cell's preview is
+#: mostly fixed cost), relaxation 0.12 s (random 16 x 16; 0.05 s or less for jersey, seed and paper);
+#: peak memory 774 MB at 8 x 8 (4.3 MB a stitch over FIXED), 989 MB at 16 x 16.
 PERIODIC_COSTS: dict[Stage, StageCost] = {
-    Stage.SOLIDS: StageCost(0.8, 4.0),
-    Stage.INTERFERENCE: StageCost(0.55, 4.0),
-    Stage.PREVIEW: StageCost(0.75, 1.0),
+    Stage.RELAX: StageCost(0.12, 0.5),
+    Stage.SOLIDS: StageCost(0.27, 4.0),
+    Stage.INTERFERENCE: StageCost(0.31, 4.0),
+    Stage.PREVIEW: StageCost(0.08, 1.0),
 }
 #: One local boolean of the interference check (own-face windows at a near
 #: point; only where the centreline distance proves nothing, or with

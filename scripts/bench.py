@@ -220,7 +220,9 @@ def plot(rows: list[dict], path: Path) -> None:
             continue
         x = [r["stitches"] for r in rs]
         ax1.loglog(x, [r["t_process"] for r in rs], marker + "-", label=f"{kind}: whole process")
-        for stage in ("relax", "solids", "interference", "export_step", "export_iges"):
+        periodic = any(r.get("periodic") for r in rs)
+        for stage in ("relax", *(("box",) if periodic else ()), "solids", "interference", "export_step",
+                      "export_iges", *(("preview",) if periodic else ())):  # fmt: skip
             ax1.loglog(x, [r.get("t_" + stage, float("nan")) for r in rs], marker + ":", lw=1, ms=3,
                        label=f"{kind}: {stage.replace('_', ' ')}")  # fmt: skip
         ax2.semilogx(x, [1e3 * r["per_stitch"] for r in rs], marker + "-", label=kind)
