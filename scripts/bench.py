@@ -181,12 +181,18 @@ def paper_build(runs: int) -> dict:
     return {"median": statistics.median(times), "all": times, "timings": report["timings_seconds"]}
 
 
+def stages_timed(rows: list[dict]) -> list[str]:
+    """The stages of :data:`STAGES` that some row timed (a free fabric has no box and no preview here)."""
+    return [s for s in STAGES if any("t_" + s in r for r in rows)]
+
+
 def table(rows: list[dict]) -> str:
+    stages = stages_timed(rows)
     head = [
         "kind",
         "N",
         "stitches",
-        *STAGES,
+        *stages,
         "process",
         "per stitch",
         "peak MB (main / with workers)",
@@ -198,7 +204,7 @@ def table(rows: list[dict]) -> str:
         if "error" in r:
             out.append(f"| {r['kind']} | {r['n']} | {r['stitches']} | failed: {r['error'][:200]} |")
             continue
-        cells = [f"{r.get('t_' + s, float('nan')):.2f}" for s in STAGES]
+        cells = [f"{r.get('t_' + s, float('nan')):.2f}" for s in stages]
         mem = f"{r['mem_main_mb']:.0f} / {r['mem_tree_mb']:.0f}"
         out.append(
             f"| {r['kind']} | {r['n']} | {r['stitches']} | " + " | ".join(cells) + f" | {r['t_process']:.1f} | "
@@ -220,9 +226,7 @@ def plot(rows: list[dict], path: Path) -> None:
             continue
         x = [r["stitches"] for r in rs]
         ax1.loglog(x, [r["t_process"] for r in rs], marker + "-", label=f"{kind}: whole process")
-        periodic = any(r.get("periodic") for r in rs)
-        for stage in ("relax", *(("box",) if periodic else ()), "solids", "interference", "export_step",
-                      "export_iges", *(("preview",) if periodic else ())):  # fmt: skip
+        for stage in (s for s in stages_timed(rs) if s not in ("startup", "cells", "geometry_checks")):
             ax1.loglog(x, [r.get("t_" + stage, float("nan")) for r in rs], marker + ":", lw=1, ms=3,
                        label=f"{kind}: {stage.replace('_', ' ')}")  # fmt: skip
         ax2.semilogx(x, [1e3 * r["per_stitch"] for r in rs], marker + "-", label=kind)
