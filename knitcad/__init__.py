@@ -22,8 +22,8 @@ from ._version import __version__
 _PUBLIC = {
     "build": "knitcad.api",
     "FabricModel": "knitcad.api",
-    "CellLibrary": "knitcad.api",
-    "load_or_optimize_cells": "knitcad.api",
+    "UnitCellLibrary": "knitcad.api",
+    "load_or_optimize_unit_cells": "knitcad.api",
     "FabricParams": "knitcad.params",
     "Tolerances": "knitcad.params",
     "DEFAULT_TOLERANCES": "knitcad.params",
@@ -51,7 +51,7 @@ _PUBLIC = {
 __all__ = [
     "DEFAULT_TOLERANCES",
     "CadError",
-    "CellLibrary",
+    "UnitCellLibrary",
     "FabricModel",
     "FabricParams",
     "GeometryError",
@@ -70,7 +70,7 @@ __all__ = [
     "UsageError",
     "__version__",
     "build",
-    "load_or_optimize_cells",
+    "load_or_optimize_unit_cells",
     "parse_pattern",
     "preset",
     "read_pattern_file",
@@ -79,7 +79,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:
-    from .api import CellLibrary, FabricModel, build, load_or_optimize_cells
+    from .api import FabricModel, UnitCellLibrary, build, load_or_optimize_unit_cells
     from .errors import (
         CadError,
         GeometryError,
@@ -99,8 +99,20 @@ if TYPE_CHECKING:
     from .studies.driver import sweep
 
 
+#: Old public name -> its new name (CHANGELOG.md); they work, with a DeprecationWarning, for one release.
+_RENAMED = {
+    "CellLibrary": "UnitCellLibrary",
+    "load_or_optimize_cells": "load_or_optimize_unit_cells",
+}
+
+
 def __getattr__(name: str) -> Any:
-    """Import a public name on first use (PEP 562)."""
+    """Import a public name on first use (PEP 562); an old name warns and gives the new one."""
+    if name in _RENAMED:
+        from ._deprecation import warn_renamed
+
+        warn_renamed(f"knitcad.{name}", f"knitcad.{_RENAMED[name]}")
+        return __getattr__(_RENAMED[name])
     module = _PUBLIC.get(name)
     if module is None:
         raise AttributeError(f"module 'knitcad' has no attribute {name!r}")

@@ -16,22 +16,23 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ._deprecation import deprecated_alias
 from ._types import Progress
 from .errors import GeometryError, ParameterError, UsageError
 from .geometry.centreline import YarnPath
 from .io.atomic import write_json
-from .io.cache import load_cells, store_cells
+from .io.cache import load_unit_cells, store_unit_cells
 from .io.report import build_report
 from .io.yarns_json import write_yarns_json
-from .knit.assembly import CellSet, FabricCentrelines, assemble, tiling
+from .knit.assembly import FabricCentrelines, UnitCellSet, assemble, tiling
 from .knit.pattern import Pattern, resolve_pattern
 from .params import DEFAULT_TOLERANCES, FabricParams, Tolerances
 from .sizing import COSTS, Stage, check_size, estimate
 from .solve.centreline_checks import CentrelineReport, half_stitch_lengths, measure_centrelines
 from .solve.energy import DEFAULT_WEIGHTS, EnergyWeights
-from .solve.optimize import optimize_cells
 from .solve.periodic_box import BoxChoice, choose_box
 from .solve.relax import RelaxResult, relax_fabric
+from .solve.unit_cells import optimize_unit_cells
 
 if TYPE_CHECKING:
     import cadquery
@@ -46,28 +47,28 @@ DEFAULT_PATTERN = "paper"
 
 
 @dataclass(frozen=True)
-class CellLibrary:
+class UnitCellLibrary:
     """The eight optimized cells and how they were obtained.
 
     Attributes
     ----------
-    cells : CellSet
+    cells : UnitCellSet
         Control points of the eight cells.
     summaries : tuple of dict
-        One summary per cell (:meth:`knitcad.solve.optimize.CellResult.summary`).
+        One summary per cell (:meth:`knitcad.solve.unit_cells.UnitCellResult.summary`).
     from_cache : bool
         Whether they were read from the cell cache.
     seconds : float
         Time to load or optimize them.
     """
 
-    cells: CellSet
+    cells: UnitCellSet
     summaries: tuple[dict[str, Any], ...]
     from_cache: bool
     seconds: float
 
 
-def load_or_optimize_cells(
+def load_or_optimize_unit_cells(
     params: FabricParams,
     weights: EnergyWeights = DEFAULT_WEIGHTS,
     *,
@@ -75,7 +76,7 @@ def load_or_optimize_cells(
     workers: int = 1,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     executor: Executor | None = None,
-) -> CellLibrary:
+) -> UnitCellLibrary:
     """Load the eight cells from the cache, or optimize them and store them.
 
     Parameters
@@ -95,7 +96,7 @@ def load_or_optimize_cells(
 
     Returns
     -------
-    CellLibrary
+    UnitCellLibrary
         The cells and how they were obtained.
 
     Raises
@@ -105,17 +106,19 @@ def load_or_optimize_cells(
     """
     t0 = time.perf_counter()
     if use_cache:
-        hit = load_cells(params, weights)
+        hit = load_unit_cells(params, weights)
         if hit is not None:
             nodes, summaries = hit
-            return CellLibrary(CellSet(params, nodes, optimized=True), tuple(summaries), True, time.perf_counter() - t0)
-    results = optimize_cells(params, weights, tolerances, workers=workers, executor=executor)
+            return UnitCellLibrary(
+                UnitCellSet(params, nodes, optimized=True), tuple(summaries), True, time.perf_counter() - t0
+            )
+    results = optimize_unit_cells(params, weights, tolerances, workers=workers, executor=executor)
     cell_nodes = tuple(r.nodes for r in results)
     cell_summaries = [r.summary() for r in results]
     if use_cache:
-        store_cells(params, weights, cell_nodes, cell_summaries)
-    return CellLibrary(
-        CellSet(params, cell_nodes, optimized=True), tuple(cell_summaries), False, time.perf_counter() - t0
+        store_unit_cells(params, weights, cell_nodes, cell_summaries)
+    return UnitCellLibrary(
+        UnitCellSet(params, cell_nodes, optimized=True), tuple(cell_summaries), False, time.perf_counter() - t0
     )
 
 
@@ -133,14 +136,14 @@ class FabricModel:
         The cost function's weights.
     tolerances : Tolerances
         The requirements the geometry was held to.
-    library : CellLibrary
-        The eight cells it was assembled from.
+    unit_cells : UnitCellLibrary
+        The eight unit cells it was assembled from.
     assembled : FabricCentrelines
         The centrelines as assembled from the cells.
     relaxation : RelaxResult or None
         The fabric relaxation, if it ran.
-    geometry : CentrelineReport
-        Measured contacts, smallest gap, curvature and lengths.
+    measurements : CentrelineReport
+        Measured contacts, smallest gap, curvature and lengths of the final centrelines.
     timings : dict
         Seconds per stage, filled in as stages run.
     progress : callable, optional
@@ -154,10 +157,10 @@ class FabricModel:
     params: FabricParams
     weights: EnergyWeights
     tolerances: Tolerances
-    library: CellLibrary
+    unit_cells: UnitCellLibrary
     assembled: FabricCentrelines
     relaxation: RelaxResult | None
-    geometry: CentrelineReport
+    measurements: CentrelineReport
     timings: dict[str, float] = field(default_factory=dict)
     progress: Progress | None = None
     executor: Executor | None = field(default=None, repr=False)
@@ -196,13 +199,13 @@ class FabricModel:
             raise UsageError("only a periodic cell has a cell box: build with periodic=True")
         if self._box is None:
             t0 = time.perf_counter()
-            self._box = choose_box(self.yarns, np.array([c.point for c in self.geometry.contacts]))
+            self._box = choose_box(self.yarns, np.array([c.point for c in self.measurements.contacts]))
             self.timings["box"] = time.perf_counter() - t0
         return self._box
 
     # -- CAD stages -------------------------------------------------------
     @property
-    def cell(self) -> PeriodicCell:
+    def periodic_cell(self) -> PeriodicCell:
         """The periodic cell's solids, cut at the box faces, with their paired cut faces (built on first use).
 
         The typed value a mesher of the cell consumes
@@ -216,11 +219,11 @@ class FabricModel:
             The fabric is not periodic.
         """
         if self._cell is None:
-            from .cad.periodic import periodic_cell
+            from .cad.periodic import periodic_cell as cut_periodic_cell
 
             box = self.box
             t0 = time.perf_counter()
-            self._cell = periodic_cell(self.yarns, box, self.params.yarn_radius, self.tolerances)
+            self._cell = cut_periodic_cell(self.yarns, box, self.params.yarn_radius, self.tolerances)
             self.timings["solids"] = time.perf_counter() - t0
         return self._cell
 
@@ -231,7 +234,7 @@ class FabricModel:
         A periodic cell: one per piece of yarn in the cell box (:attr:`cell`).
         """
         if self.periodic:
-            return self.cell.solids
+            return self.periodic_cell.solids
         if self._solids is None:
             from .cad import sweep_fabric
 
@@ -293,7 +296,7 @@ class FabricModel:
         """A periodic cell's interference check: its 3 x 3 tiling (:func:`knitcad.cad.periodic.tiled_check`)."""
         from .cad.periodic import tiled_check
 
-        _ = self.cell  # the cell's own checks (pieces, face pairs) first
+        _ = self.periodic_cell  # the periodic cell's own checks (pieces, face pairs) first
         t0 = time.perf_counter()
         self._tiled = tiled_check(
             self.yarns, self.tolerances, executor=executor if executor is not None else self.executor, strict=strict
@@ -571,9 +574,9 @@ class FabricModel:
             pattern=self.pattern,
             params=self.params,
             centrelines=self.centrelines,
-            geometry=self.geometry,
-            cells_from_cache=self.library.from_cache,
-            cell_summaries=self.library.summaries,
+            geometry=self.measurements,
+            cells_from_cache=self.unit_cells.from_cache,
+            cell_summaries=self.unit_cells.summaries,
             relaxation=self.relaxation,
             timings=self.timings,
             solid_volumes=[s.volume for s in self._solids] if self._solids is not None else None,
@@ -583,6 +586,11 @@ class FabricModel:
     def write_report(self, path: str | Path, sections: dict[str, Any] | None = None) -> Path:
         """Write ``report.json`` atomically and return its path."""
         return write_json(path, self.report(sections))
+
+    # -- deprecated names (CHANGELOG.md), kept for one release ------------------
+    geometry = deprecated_alias("measurements", owner="FabricModel", prop=True)
+    library = deprecated_alias("unit_cells", owner="FabricModel", prop=True)
+    cell = deprecated_alias("periodic_cell", owner="FabricModel", prop=True)
 
 
 def build(
@@ -634,7 +642,7 @@ def build(
         m rows) of a fabric that tiles the plane with periods n W and m C;
         the cells' contexts wrap around and the relaxation sees the
         repeat's translates. Its solids are the pieces of yarn in the cell
-        box (:attr:`FabricModel.cell`).
+        box (:attr:`FabricModel.periodic_cell`).
 
     Returns
     -------
@@ -667,7 +675,7 @@ def build(
             progress(stage, k, n)
 
     tick("cells", 0, 1)
-    lib = load_or_optimize_cells(
+    lib = load_or_optimize_unit_cells(
         params, weights, use_cache=use_cache, workers=workers, tolerances=tolerances, executor=executor
     )
     timings["cells"] = lib.seconds
@@ -683,19 +691,19 @@ def build(
         tick("relax", 1, 1)
     t0 = time.perf_counter()
     final = relaxation.centrelines if relaxation is not None else assembled
-    geometry = measure_centrelines(final, tolerances, length_targets=half_stitch_lengths(assembled))
+    measurements = measure_centrelines(final, tolerances, length_targets=half_stitch_lengths(assembled))
     timings["geometry_checks"] = time.perf_counter() - t0
-    if require_valid and not geometry.passed:
-        raise GeometryError("the fabric's centrelines fail: " + "; ".join(geometry.failures))
+    if require_valid and not measurements.passed:
+        raise GeometryError("the fabric's centrelines fail: " + "; ".join(measurements.failures))
     return FabricModel(
         pattern=pat,
         params=params,
         weights=weights,
         tolerances=tolerances,
-        library=lib,
+        unit_cells=lib,
         assembled=assembled,
         relaxation=relaxation,
-        geometry=geometry,
+        measurements=measurements,
         timings=timings,
         progress=progress,
         executor=executor,

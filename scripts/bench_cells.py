@@ -17,7 +17,7 @@ import time
 
 from knitcad.params import FabricParams
 from knitcad.solve.kernels import warm_up
-from knitcad.solve.optimize import optimize_cells
+from knitcad.solve.unit_cells import optimize_unit_cells
 
 
 def main() -> int:
@@ -36,7 +36,7 @@ def main() -> int:
     results = None
     for _ in range(a.runs):
         t0 = time.perf_counter()
-        results = optimize_cells(p, workers=a.workers)
+        results = optimize_unit_cells(p, workers=a.workers)
         times.append(time.perf_counter() - t0)
     assert results is not None
     R = p.yarn_radius
@@ -46,7 +46,7 @@ def main() -> int:
     for r in results:
         e = r.energy
         print(
-            f"{r.context.name:8s} {r.iterations:5d} {r.evaluations:6d} {e.total:9.4f} {e.distance:9.2e} {e.bending:8.4f} {e.length:9.2e} "
+            f"{r.context.name:8s} {r.minimization.nit:5d} {r.minimization.nfev:6d} {e.total:9.4f} {e.distance:9.2e} {e.bending:8.4f} {e.length:9.2e} "
             f"{r.min_gap / R:9.4f} {r.min_curvature_radius / R:7.2f} {r.seconds:6.2f}"
         )
     print(

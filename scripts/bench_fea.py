@@ -124,7 +124,7 @@ def gaps(args: argparse.Namespace) -> None:
     grid = [(a, b) for a in g for b in g]
     out: list[float] = []
     true: list[float] = []
-    for c in f.geometry.contacts:
+    for c in f.measurements.contacts:
         sides = []
         for k in (c.course_a, c.course_b):
             course = m.courses[k]

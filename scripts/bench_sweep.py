@@ -121,7 +121,7 @@ def main() -> int:
         os.environ["KNITCAD_CACHE"] = str(root / "cache")  # the serial process and the workers inherit it
         t0 = time.perf_counter()
         for params in dict.fromkeys(c.params for c in study.cases):  # each set's cells once, before the clock
-            knitcad.load_or_optimize_cells(params)
+            knitcad.load_or_optimize_unit_cells(params)
         cells = time.perf_counter() - t0
         print(f"cells of {len({c.params for c in study.cases})} parameter sets: {cells:.1f} s", flush=True)
         runs = {}

@@ -57,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         f.render_preview(d / "preview.png")
         inter = None if a.no_check else f.interference()
         f.write_report(d / "report.json")
-        g = f.geometry
+        g = f.measurements
         R = params.yarn_radius
         gaps = [c.gap for c in g.contacts]
         row = {

@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.perf_counter()
         model = knitcad.build(spec, periodic=True)
         t_build = time.perf_counter() - t0
-        cell = model.cell
+        cell = model.periodic_cell
         t_cell = time.perf_counter() - t0 - t_build
         inter = model.interference()
         tiled = model._tiled
@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         model.write_yarns_json(d / "yarns.json")
         model.render_preview(d / "preview.png")
         model.write_report(d / "report.json")
-        passed = inter.passed and model.geometry.passed and cell.max_face_distance <= 1e-6 * R
+        passed = inter.passed and model.measurements.passed and cell.max_face_distance <= 1e-6 * R
         ok &= passed
         rows.append(
             {
@@ -105,14 +105,14 @@ def main(argv: list[str] | None = None) -> int:
                 "box_y0_over_C": cell.box.y0 / model.params.course_spacing,
                 "cut_contact_clearance_R": cell.choice.contact_clearance / R,
                 "max_face_distance_R": cell.max_face_distance / R,
-                "cell_contacts": len(model.geometry.contacts),
-                "cell_max_contact_deviation_R": model.geometry.max_contact_deviation / R,
+                "cell_contacts": len(model.measurements.contacts),
+                "cell_max_contact_deviation_R": model.measurements.max_contact_deviation / R,
                 "tiled_yarns": len(tiled.tiling.courses),
                 "tiled_near_pairs": len(inter.pairs),
                 "tiled_booleans": inter.booleans,
-                "tiled_contacts": len(tiled.geometry.contacts),
-                "tiled_max_contact_deviation_R": tiled.geometry.max_contact_deviation / R,
-                "tiled_min_gap_mm": tiled.geometry.min_gap,
+                "tiled_contacts": len(tiled.measurements.contacts),
+                "tiled_max_contact_deviation_R": tiled.measurements.max_contact_deviation / R,
+                "tiled_min_gap_mm": tiled.measurements.min_gap,
                 "relax_s": model.timings.get("relax", 0.0),
                 "cell_s": t_cell,
                 "tiled_check_s": tiled.seconds,

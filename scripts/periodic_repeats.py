@@ -118,7 +118,7 @@ def run_pair(name: str, diagnose: bool, whole: bool) -> dict[str, object]:
         "assembled": compare(list(big.assembled.polygons), tiled_polygons(small.assembled, k), R),
         "seconds": {"small_build": t1 - t0, "big_build": t2 - t1},
         "relax_seconds": {"small": small.relaxation.seconds, "big": big_relax.seconds},
-        "iterations": {"small": small.relaxation.iterations, "big": big_relax.iterations},
+        "iterations": {"small": small.relaxation.minimization.nit, "big": big_relax.minimization.nit},
         "messages": {"small": small.relaxation.message, "big": big_relax.message},
         "F": {"small": small.relaxation.energy.total, "big": big_relax.energy.total},
     }

@@ -15,7 +15,7 @@ def fabric():
 
 def test_build_returns_centrelines_and_checks(fabric):
     assert [c.name for c in fabric.centrelines] == ["course_00", "course_01"]
-    g = fabric.geometry
+    g = fabric.measurements
     R = fabric.params.yarn_radius
     assert g.passed, g.failures
     # 2 columns x 1 course pair x 4 crossings.
@@ -61,10 +61,10 @@ def test_invalid_centrelines_raise_geometry_error():
     # tighter value makes it relax further and pass; on this machine's
     # numba/scipy the paper's fabric then meets the tighter tolerance.)
     loose = knitcad.build("paper", require_valid=False)
-    rmin = loose.geometry.min_curvature_radius / loose.params.yarn_radius
+    rmin = loose.measurements.min_curvature_radius / loose.params.yarn_radius
     assert rmin > 1.2
     tight = knitcad.DEFAULT_TOLERANCES.__class__(min_curvature_radius=1.5 * rmin)
     with pytest.raises(knitcad.GeometryError, match="bends to radius"):
         knitcad.build("paper", tolerances=tight)
     f = knitcad.build("paper", tolerances=tight, require_valid=False)
-    assert not f.geometry.passed
+    assert not f.measurements.passed

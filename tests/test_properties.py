@@ -55,7 +55,7 @@ def _no_heavy_work(monkeypatch):
         raise WouldBuild
 
     monkeypatch.setattr("knitcad.api.build", stand_in)
-    monkeypatch.setattr("knitcad.api.load_or_optimize_cells", stand_in)
+    monkeypatch.setattr("knitcad.api.load_or_optimize_unit_cells", stand_in)
 
 
 def _usage_error_only(code: int | None, out: str, err: str) -> None:

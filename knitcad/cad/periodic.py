@@ -411,7 +411,7 @@ class TiledCheck:
         periods, named ``course_02@-1`` (course 2 of the repeat below).
     interference : InterferenceReport
         :func:`~knitcad.cad.interference.check_interference` on their solids.
-    geometry : CentrelineReport
+    measurements : CentrelineReport
         Contacts and gaps measured on the tiling's centrelines.
     seconds : float
         Time taken.
@@ -419,17 +419,17 @@ class TiledCheck:
 
     tiling: FabricCentrelines
     interference: InterferenceReport
-    geometry: CentrelineReport
+    measurements: CentrelineReport
     seconds: float
 
     @property
     def passed(self) -> bool:
         """No interference anywhere, every contact at its gap, no yarn closer than allowed."""
-        return self.interference.passed and self.geometry.passed
+        return self.interference.passed and self.measurements.passed
 
     def as_dict(self) -> dict[str, Any]:
         """Return the check as report.json's ``periodic.tiled_3x3`` block lists it."""
-        g = self.geometry
+        g = self.measurements
         return {
             "passed": self.passed,
             "yarns": len(self.tiling.courses),
@@ -483,4 +483,4 @@ def tiled_check(
     # failure there fails the check like an overlap.
     if not geometry.passed:
         rep = replace(rep, passed=False, failures=rep.failures + tuple(f"tiled 3 x 3: {f}" for f in geometry.failures))
-    return TiledCheck(tiling=tiled, interference=rep, geometry=geometry, seconds=time.perf_counter() - t0)
+    return TiledCheck(tiling=tiled, interference=rep, measurements=geometry, seconds=time.perf_counter() - t0)

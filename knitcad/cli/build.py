@@ -146,7 +146,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             file=out,
         )
         built = f"{len(solids)} solids" if solids is not None else "no solids built"
-        print(f"  cells: {'from cache' if model.library.from_cache else 'optimized'}; {built}", file=out)
+        print(f"  cells: {'from cache' if model.unit_cells.from_cache else 'optimized'}; {built}", file=out)
         print("  " + gap_summary(report), file=out)
         if interference is None:
             print("  interference: not checked (--no-check)", file=out)

@@ -29,7 +29,7 @@ def register(sub: Any, shared: SharedOptions) -> None:
 
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Run ``knitcad cells``; return the exit code."""
-    from ..api import load_or_optimize_cells
+    from ..api import load_or_optimize_unit_cells
 
     quiet = getattr(args, "quiet", False)
     params = params_from(args)
@@ -37,7 +37,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     progress = ProgressPrinter(err, quiet=quiet)
     progress("cells", 0, 1)
     with executor_from(args) as pool:
-        lib = load_or_optimize_cells(params, use_cache=not args.no_cache, executor=pool)
+        lib = load_or_optimize_unit_cells(params, use_cache=not args.no_cache, executor=pool)
     progress("cells", 1, 1)
     if args.json:
         doc = {"parameters": params.as_dict(), "from_cache": lib.from_cache, "seconds": lib.seconds,

@@ -53,5 +53,5 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         progress("preview", 1, 1)
     if not quiet:
         print(f"knitcad preview: pattern {pattern.to_string()}: wrote {target}", file=out)
-        print("  " + gap_summary({"contacts": [c.as_dict() for c in fabric.geometry.contacts]}), file=out)
+        print("  " + gap_summary({"contacts": [c.as_dict() for c in fabric.measurements.contacts]}), file=out)
     return 0

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..knit.cells import CellNodes
+from ..knit.unit_cells import UnitCellNodes
 from ..params import FabricParams
 from ..solve.energy import EnergyWeights
 from .atomic import write_json
@@ -49,7 +49,9 @@ def entry_path(key: str) -> Path:
     return cache_dir() / f"cells-{key}.json"
 
 
-def load_cells(params: FabricParams, weights: EnergyWeights) -> tuple[tuple[CellNodes, ...], list[dict]] | None:
+def load_unit_cells(
+    params: FabricParams, weights: EnergyWeights
+) -> tuple[tuple[UnitCellNodes, ...], list[dict]] | None:
     """The cached cells and their summaries, or None when absent, stale or corrupt."""
     key = cache_key(params, weights)
     path = entry_path(key)
@@ -67,7 +69,7 @@ def load_cells(params: FabricParams, weights: EnergyWeights) -> tuple[tuple[Cell
                 or not (np.all(np.isfinite(leg)) and np.all(np.isfinite(head)))
             ):
                 return None
-            cells.append(CellNodes(leg=leg, head=head))
+            cells.append(UnitCellNodes(leg=leg, head=head))
         if len(cells) != 8:
             return None
         summaries = data.get("summaries", [{}] * 8)
@@ -78,8 +80,8 @@ def load_cells(params: FabricParams, weights: EnergyWeights) -> tuple[tuple[Cell
         return None
 
 
-def store_cells(
-    params: FabricParams, weights: EnergyWeights, cells: tuple[CellNodes, ...], summaries: list[dict]
+def store_unit_cells(
+    params: FabricParams, weights: EnergyWeights, cells: tuple[UnitCellNodes, ...], summaries: list[dict]
 ) -> Path | None:
     """Write an entry atomically; a cache that cannot be written is skipped."""
     key = cache_key(params, weights)

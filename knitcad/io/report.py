@@ -101,7 +101,7 @@ def build_report(
     cells_from_cache : bool
         Whether the cells came from the cache.
     cell_summaries : sequence of dict
-        One summary per cell (:meth:`knitcad.solve.optimize.CellResult.summary`).
+        One summary per cell (:meth:`knitcad.solve.unit_cells.UnitCellResult.summary`).
     relaxation : RelaxResult or None
         The relaxation run, if any.
     timings : mapping
@@ -162,10 +162,10 @@ def build_report(
         "relaxation": None
         if relaxation is None
         else {
-            "iterations": relaxation.iterations,
-            "evaluations": relaxation.evaluations,
-            "converged": relaxation.converged,
-            "message": relaxation.message,
+            "iterations": relaxation.minimization.nit,
+            "evaluations": relaxation.minimization.nfev,
+            "converged": relaxation.minimization.success,
+            "message": relaxation.minimization.message,
             "free_variables": relaxation.n_free,
             "contacts": relaxation.n_contacts,
             "energy_before": relaxation.initial_energy.total,

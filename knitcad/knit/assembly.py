@@ -36,8 +36,8 @@ from .._types import FloatArray, IntArray
 from ..geometry.centreline import YarnPath, course_name
 from ..geometry.periodic import Periods
 from ..params import FabricParams
-from .cells import ALL_CONTEXTS, CellNodes, cell_map, placement
 from .pattern import Pattern
+from .unit_cells import ALL_CONTEXTS, UnitCellNodes, placement, unit_cell_map
 
 #: Control nodes (and segments) per stitch in a course polygon.
 NODES_PER_STITCH = 16
@@ -46,25 +46,25 @@ SINKER, NECK_LEFT, APEX, NECK_RIGHT = 0, 4, 8, 12
 
 
 @dataclass(frozen=True)
-class CellSet:
-    """Control points of the eight purl-centred cells (index = CellContext.index)."""
+class UnitCellSet:
+    """Control points of the eight purl-centred cells (index = UnitCellContext.index)."""
 
     params: FabricParams
-    nodes: tuple[CellNodes, ...]
+    nodes: tuple[UnitCellNodes, ...]
     optimized: bool = False
 
     def __post_init__(self) -> None:
         if len(self.nodes) != 8:
-            raise ValueError(f"a CellSet needs 8 cells, got {len(self.nodes)}")
+            raise ValueError(f"a UnitCellSet needs 8 cells, got {len(self.nodes)}")
 
 
-def initial_cells(params: FabricParams) -> CellSet:
+def initial_cells(params: FabricParams) -> UnitCellSet:
     """The un-optimized cells, straight from the coefficient tables."""
     nodes = []
     for ctx in ALL_CONTEXTS:
-        m = cell_map(ctx, params)
+        m = unit_cell_map(ctx, params)
         nodes.append(m.nodes(m.x0))
-    return CellSet(params=params, nodes=tuple(nodes), optimized=False)
+    return UnitCellSet(params=params, nodes=tuple(nodes), optimized=False)
 
 
 def _flip(points: FloatArray, z_sign: int, dx: float, dy: float) -> FloatArray:
@@ -81,10 +81,10 @@ def _mirror_x(points: FloatArray, plane_x: float) -> FloatArray:
     return out
 
 
-def course_polygon(pattern: Pattern, cells: CellSet, j: int, periodic: bool = False) -> FloatArray:
+def course_polygon(pattern: Pattern, cells: UnitCellSet, j: int, periodic: bool = False) -> FloatArray:
     """Catmull-Rom control polygon of course ``j``: (16 n + 3, 3) float.
 
-    ``periodic``: the cells' contexts wrap around (:func:`~knitcad.knit.cells.placement`),
+    ``periodic``: the cells' contexts wrap around (:func:`~knitcad.knit.unit_cells.placement`),
     and the three nodes beyond the stitches (the phantom before the first
     sinker, the end sinker and the phantom after it) are the period's own
     nodes shifted by ``n W``: the curve at ``x + n W`` is the curve at ``x``.
@@ -120,7 +120,7 @@ class FabricCentrelines:
     pattern: Pattern
     params: FabricParams
     courses: tuple[YarnPath, ...]
-    cells: CellSet | None = field(default=None, repr=False)
+    cells: UnitCellSet | None = field(default=None, repr=False)
     #: The lattice of a periodic fabric (one repeat of n columns by m rows,
     #: each course one X period long); None for a fabric with free edges.
     periods: Periods | None = None
@@ -151,7 +151,7 @@ def stitch_breaks(n_cols: int) -> IntArray:
     return np.arange(n_cols + 1) * NODES_PER_STITCH
 
 
-def assemble(pattern: Pattern, cells: CellSet, periodic: bool = False) -> FabricCentrelines:
+def assemble(pattern: Pattern, cells: UnitCellSet, periodic: bool = False) -> FabricCentrelines:
     """Mirror and translate the cells into one centreline per course.
 
     ``periodic``: the pattern is one repeat of a fabric that tiles the plane

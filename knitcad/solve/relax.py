@@ -208,12 +208,10 @@ class RelaxResult:
         The relaxed courses.
     energy, initial_energy : EnergyTerms
         F's terms after and before.
-    iterations, evaluations : int
-        L-BFGS-B iterations and energy evaluations.
-    converged : bool
-        Whether the run converged.
-    message : str
-        How it ended.
+    minimization : MinimizeResult
+        The minimizer's own record: iterations, evaluations, convergence
+        and how it ended. A periodic fabric relaxed as its smallest repeat
+        (see :func:`relax_fabric`) holds that repeat's minimization.
     seconds : float
         Time taken.
     n_free, n_contacts : int
@@ -223,10 +221,7 @@ class RelaxResult:
     centrelines: FabricCentrelines
     energy: EnergyTerms
     initial_energy: EnergyTerms
-    iterations: int
-    evaluations: int
-    converged: bool
-    message: str
+    minimization: MinimizeResult
     seconds: float
     n_free: int
     n_contacts: int
@@ -421,10 +416,7 @@ def _relax(
         centrelines=fabric.with_polygons(polys),
         energy=e1,
         initial_energy=e0,
-        iterations=int(res.nit),
-        evaluations=int(res.nfev),
-        converged=bool(res.success),
-        message=str(res.message),
+        minimization=res,
         seconds=time.perf_counter() - t0,
         n_free=prob.x0.size,
         n_contacts=len(prob.contacts),

@@ -21,12 +21,12 @@ R = knitcad.FabricParams().yarn_radius
 @pytest.fixture(scope="module", params=["k", "kp"])
 def model(request):
     m = knitcad.build(request.param, periodic=True)
-    m.cell  # noqa: B018 (built once per module)
+    m.periodic_cell  # noqa: B018 (built once per module)
     return m
 
 
 def test_pieces_hold_the_material_of_one_repeat(model) -> None:
-    cell = model.cell
+    cell = model.periodic_cell
     for j, tube in enumerate(cell.courses):
         mine = [p.solid for p in cell.pieces if p.centreline.course == j]
         # Split, not approximated: the pieces' volumes add up to the tube's.
@@ -45,7 +45,7 @@ def test_pieces_hold_the_material_of_one_repeat(model) -> None:
 
 
 def test_every_cut_face_has_its_translate_opposite(model) -> None:
-    cell = model.cell
+    cell = model.periodic_cell
     per = cell.periods
     faces = cell.faces
     assert len(faces) == 2 * len(cell.pieces)
@@ -73,7 +73,7 @@ def test_tiled_3x3_is_free_of_overlaps_and_contacts_touch(model) -> None:
     assert rep.passed, rep.failures
     tiled = model._tiled
     assert tiled is not None and tiled.passed
-    g = tiled.geometry
+    g = tiled.measurements
     n, m = model.pattern.shape
     # Four contacts per stitch with the row below, but the patch's bottom row has none below.
     assert len(g.contacts) == 4 * (3 * n) * (3 * m - 1)
@@ -141,10 +141,10 @@ def test_the_file_check_of_a_cell_names_what_is_wrong(model, tmp_path) -> None:
 def test_acceptance_cells_tile(spec) -> None:
     """The rest of the acceptance set: faces paired, the 3 x 3 tiling free of overlaps, its contacts at the gap."""
     m = knitcad.build(spec, periodic=True)
-    cell = m.cell
+    cell = m.periodic_cell
     assert cell.max_face_distance <= FACE_MATCH * R
     assert len(cell.faces) == 2 * len(cell.pieces)
     rep = m.interference()
     assert rep.passed, rep.failures
     n, rows = m.pattern.shape
-    assert len(m._tiled.geometry.contacts) == 4 * (3 * n) * (3 * rows - 1)  # type: ignore[union-attr]
+    assert len(m._tiled.measurements.contacts) == 4 * (3 * n) * (3 * rows - 1)  # type: ignore[union-attr]

@@ -421,7 +421,7 @@ class _FakeFabric:
     def __init__(self, passed: bool):
         from types import SimpleNamespace
 
-        self.library = SimpleNamespace(from_cache=True)
+        self.unit_cells = SimpleNamespace(from_cache=True)
         self.swept = False
         self.timings = {}
         self._passed = passed

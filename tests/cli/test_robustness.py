@@ -13,7 +13,7 @@ import pytest
 
 from knitcad.cli import main
 from knitcad.cli.staging import OWNER_FILE, TMP_PREFIX, StagedOutput
-from knitcad.io.cache import load_cells
+from knitcad.io.cache import load_unit_cells
 from knitcad.params import FabricParams
 from knitcad.solve.energy import DEFAULT_WEIGHTS
 
@@ -140,7 +140,7 @@ def test_two_processes_share_one_cell_cache(tmp_path, monkeypatch) -> None:
     assert len(files) == 2 and all(f.startswith("cells-") and f.endswith(".json") for f in files), files
     monkeypatch.setenv("KNITCAD_CACHE", env["KNITCAD_CACHE"])
     for w in widths:
-        assert load_cells(FabricParams(wale_spacing=float(w)), DEFAULT_WEIGHTS) is not None
+        assert load_unit_cells(FabricParams(wale_spacing=float(w)), DEFAULT_WEIGHTS) is not None
 
 
 def _no_constants(text: str) -> object:

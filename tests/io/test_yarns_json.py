@@ -9,7 +9,7 @@ import pytest
 
 from knitcad.geometry.spline import CatmullRom, bernstein
 from knitcad.io.yarns_json import YARNS_FORMAT_VERSION, write_yarns_json
-from knitcad.knit.assembly import CellSet, assemble, initial_cells
+from knitcad.knit.assembly import UnitCellSet, assemble, initial_cells
 from knitcad.knit.pattern import resolve_pattern
 from knitcad.params import FabricParams
 
@@ -19,11 +19,11 @@ SPECS = ["jersey:5x4", "rib1x1:6x4", "garter:4x6", "seed:5x5", "paper"]
 
 
 @pytest.fixture(scope="module")
-def cells() -> CellSet:
+def cells() -> UnitCellSet:
     return initial_cells(PARAMS)
 
 
-def build(spec: str, cells: CellSet):
+def build(spec: str, cells: UnitCellSet):
     pat = resolve_pattern(spec)
     return pat, assemble(pat, cells)
 

@@ -27,12 +27,12 @@ from knitcad.knit.assembly import (
     NECK_RIGHT,
     NODES_PER_STITCH,
     SINKER,
-    CellSet,
+    UnitCellSet,
     assemble,
     initial_cells,
 )
-from knitcad.knit.cells import ALL_CONTEXTS, CellNodes, cell_map, placement
 from knitcad.knit.pattern import Pattern, Stitch, resolve_pattern
+from knitcad.knit.unit_cells import ALL_CONTEXTS, UnitCellNodes, placement, unit_cell_map
 from knitcad.params import FabricParams
 from knitcad.solve.proximity import xy_crossings
 
@@ -47,11 +47,11 @@ MIXED_ROW_SPECS = ["rib1x1:6x4", "seed:5x5", "paper"]
 
 
 @pytest.fixture(scope="module")
-def cells() -> CellSet:
+def cells() -> UnitCellSet:
     return initial_cells(PARAMS)
 
 
-def build(spec: str, cells: CellSet):
+def build(spec: str, cells: UnitCellSet):
     pat = resolve_pattern(spec)
     return pat, assemble(pat, cells)
 
@@ -206,17 +206,17 @@ def test_jersey_all_rows_are_copies(cells):
         np.testing.assert_allclose(c.control_points, base + [0.0, j * C, 0.0], rtol=0, atol=EXACT)
 
 
-def perturbed_cells(seed: int = 7) -> CellSet:
-    """A CellSet whose eight cells all differ (each context moved randomly by
+def perturbed_cells(seed: int = 7) -> UnitCellSet:
+    """A UnitCellSet whose eight cells all differ (each context moved randomly by
     up to ~R off its x0), with links and locks intact: unlike the initial
     cells, where several contexts happen to share their assembled nodes, a
     row built from different cells cannot come out equal by accident."""
     rng = np.random.default_rng(seed)
     nodes = []
     for ctx in ALL_CONTEXTS:
-        m = cell_map(ctx, PARAMS)
+        m = unit_cell_map(ctx, PARAMS)
         nodes.append(m.nodes(np.asarray(m.x0) + rng.uniform(-R, R, size=m.n_free)))
-    return CellSet(params=PARAMS, nodes=tuple(nodes), optimized=False)
+    return UnitCellSet(params=PARAMS, nodes=tuple(nodes), optimized=False)
 
 
 # Expected number of pairs of rows (j < j') that must be exact copies. Course
@@ -469,7 +469,7 @@ def test_cell_links_match_assembled_neighbours(spec, cells):
     for j in range(pat.n_rows + 1):
         for i in range(pat.n_cols):
             pl = placement(pat, i, j)
-            cn: CellNodes = cells.nodes[pl.context.index]
+            cn: UnitCellNodes = cells.nodes[pl.context.index]
             if j < pat.n_rows:  # legs of course j
                 cp = fab.courses[j].control_points
                 leg = world(cn.leg, pl, i, j)

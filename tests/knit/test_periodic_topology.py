@@ -13,8 +13,8 @@ import pytest
 
 from knitcad.geometry.spline import CatmullRom
 from knitcad.knit.assembly import assemble, initial_cells, tiling
-from knitcad.knit.cells import Relation, iter_placements, placement
 from knitcad.knit.pattern import Stitch, parse_pattern, resolve_pattern
+from knitcad.knit.unit_cells import Relation, iter_placements, placement
 from knitcad.params import FabricParams
 
 PARAMS = FabricParams()

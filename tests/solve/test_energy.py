@@ -7,12 +7,12 @@ import pytest
 from scipy.optimize import check_grad
 
 from knitcad.knit.assembly import assemble, initial_cells
-from knitcad.knit.cells import ALL_CONTEXTS, cell_map
 from knitcad.knit.pattern import resolve_pattern
+from knitcad.knit.unit_cells import ALL_CONTEXTS, unit_cell_map
 from knitcad.params import FabricParams
 from knitcad.solve.energy import EnergyWeights, total_energy
-from knitcad.solve.optimize import cell_contacts, cell_curveset
 from knitcad.solve.relax import fabric_problem
+from knitcad.solve.unit_cells import unit_cell_contacts, unit_cell_curveset
 
 PARAMS = FabricParams()
 
@@ -42,9 +42,9 @@ def _rel_check(fun, grad, x):
 @pytest.mark.parametrize("index", [0, 3, 6])
 def test_cell_gradients(term, index):
     ctx = ALL_CONTEXTS[index]
-    cmap = cell_map(ctx, PARAMS)
-    cs = cell_curveset(cmap)
-    contacts = cell_contacts(cs, cs.nodes(cmap.x0))
+    cmap = unit_cell_map(ctx, PARAMS)
+    cs = unit_cell_curveset(cmap)
+    contacts = unit_cell_contacts(cs, cs.nodes(cmap.x0))
     w = TERMS[term]
     args = (cs, contacts, PARAMS.yarn_radius, PARAMS.contact_distance, PARAMS.course_spacing, w)
     # A perturbed point, so penetrations and contact deviations are non-zero.

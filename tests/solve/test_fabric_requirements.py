@@ -51,7 +51,7 @@ def test_fabric_requirements(pattern, pset, tmp_path):
     f = fabric(pattern, pset)
     p = f.params
     R = p.yarn_radius
-    assert f.relaxation is not None and f.relaxation.converged, f.relaxation.message
+    assert f.relaxation is not None and f.relaxation.minimization.success, f.relaxation.minimization.message
     m = independent.measure(write_yarns_json(tmp_path / "yarns.json", f.yarns))
     # No two pieces of yarn closer than 2R anywhere (tolerance 1e-3 R).
     assert m.min_gap >= -TOL.interpenetration * R, m.min_gap

@@ -42,7 +42,7 @@ def test_box_is_at_the_apex_and_cuts_cleanly(model) -> None:
     assert choice.edge_clearance >= EDGE_CLEARANCE * R
     # Every Y cut is farther from every designed contact than three yarn radii.
     assert choice.contact_clearance > 3.0 * R
-    pts = np.array([c.point for c in model.geometry.contacts])
+    pts = np.array([c.point for c in model.measurements.contacts])
     for cut in choice.cuts:
         assert np.min(np.linalg.norm(pts - cut.point, axis=1)) >= choice.contact_clearance - 1e-12
 

@@ -30,7 +30,7 @@ def cell(request):
 
 
 def test_relaxed_cell_meets_the_requirements(cell) -> None:
-    g = cell.geometry
+    g = cell.measurements
     assert g.passed, g.failures
     assert g.max_contact_deviation <= DEFAULT_TOLERANCES.contact * R
     assert g.min_gap >= -DEFAULT_TOLERANCES.interpenetration * R
@@ -66,7 +66,7 @@ def test_stitch_spacing_and_apex_tangent_exact(cell) -> None:
 
 def test_cell_energy_is_that_of_its_repeats() -> None:
     """A 2 x 2 repeat of the rib cell, as assembled, costs exactly four times the cell: each interaction once."""
-    lib = knitcad.api.load_or_optimize_cells(PARAMS)
+    lib = knitcad.api.load_or_optimize_unit_cells(PARAMS)
     f = []
     for spec in ("kp;pk", "kpkp;pkpk;kpkp;pkpk"):
         prob = fabric_problem(assemble(parse_pattern(spec), lib.cells, periodic=True))
@@ -79,8 +79,8 @@ def test_cell_energy_is_that_of_its_repeats() -> None:
 @pytest.mark.slow
 def test_paper_cell_meets_the_requirements() -> None:
     m = knitcad.build("paper", periodic=True)
-    assert m.geometry.passed, m.geometry.failures
-    assert len(m.geometry.contacts) == 64
+    assert m.measurements.passed, m.measurements.failures
+    assert len(m.measurements.contacts) == 64
 
 
 def _node_distance(a, b) -> float:
@@ -108,12 +108,12 @@ def test_jersey_cells_of_two_repeat_sizes_relax_alike() -> None:
 
 def test_a_start_that_breaks_the_smaller_period_is_relaxed_whole() -> None:
     """Only a start that repeats the smaller cell takes the shortcut: a perturbed one is relaxed as given."""
-    lib = knitcad.api.load_or_optimize_cells(PARAMS)
+    lib = knitcad.api.load_or_optimize_unit_cells(PARAMS)
     fabric = assemble(parse_pattern("kk;kk"), lib.cells, periodic=True)
     polys = [p.copy() for p in fabric.polygons]
     polys[1][5, 2] += 0.01 * R  # a leg node of course 1 only
     res = relax_fabric(fabric.with_polygons(polys))
-    assert res.n_free == 160 and res.iterations > 0
+    assert res.n_free == 160 and res.minimization.nit > 0
 
 
 @pytest.mark.slow
@@ -128,7 +128,7 @@ def test_jersey_repeat_sizes_share_the_minimum(monkeypatch: pytest.MonkeyPatch) 
     """
     monkeypatch.setattr(relax, "PERIODIC_OPTIONS", {"ftol": 1e-15, "maxiter": 40000, "maxfun": 200000})
     monkeypatch.setattr(relax, "PERIODIC_STATIONARY", 0.0)
-    lib = knitcad.api.load_or_optimize_cells(PARAMS)
+    lib = knitcad.api.load_or_optimize_unit_cells(PARAMS)
     small = relax_fabric(assemble(parse_pattern("k"), lib.cells, periodic=True))
     big = relax_fabric(assemble(parse_pattern("kk;kk"), lib.cells, periodic=True), smallest_repeat=False)
     tiled = repeat_periodic(small.centrelines, 2, 2)

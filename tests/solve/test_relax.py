@@ -29,7 +29,7 @@ def test_the_problem_counts_variables_locks_and_contacts(paper) -> None:
 
 def test_relaxation_lowers_the_energy_and_keeps_the_locks(paper) -> None:
     r = paper.relaxation
-    assert r is not None and r.converged, r.message
+    assert r is not None and r.minimization.success, r.minimization.message
     assert r.energy.total <= r.initial_energy.total
     for before, after in zip(paper.assembled.courses, r.centrelines.courses):
         p0, p1 = before.control_points[1:-1], after.control_points[1:-1]

@@ -1,6 +1,6 @@
 """Cell optimization (paper sections 2.2-2.3): scipy quasi-Newton on each cell.
 
-Each cell's free variables (see :mod:`knitcad.knit.cells`) are
+Each cell's free variables (see :mod:`knitcad.knit.unit_cells`) are
 optimized against F = alpha F_distance + beta F_bending + gamma F_length, where
 the distance term sees the cell's own two splines and the neighbouring cells'
 pieces across every boundary -- the other half after mirroring, the left
@@ -22,7 +22,7 @@ from .._types import FloatArray
 from ..errors import OptimizationError
 from ..geometry.curveset import CurvePiece, CurveSet, LengthGroup
 from ..geometry.spline import CatmullRom
-from ..knit.cells import ALL_CONTEXTS, CellContext, CellMap, CellNodes, Relation, cell_map
+from ..knit.unit_cells import ALL_CONTEXTS, Relation, UnitCellContext, UnitCellMap, UnitCellNodes, unit_cell_map
 from ..parallel import executor as parallel_executor
 from ..parallel import map_tasks
 from ..params import DEFAULT_TOLERANCES, FabricParams, Tolerances
@@ -35,7 +35,7 @@ from .energy import (
     energy_function,
     group_lengths,
 )
-from .minimize import minimize_energy
+from .minimize import MinimizeResult, minimize_energy
 from .proximity import designed_contacts, find_close_pairs
 
 
@@ -59,7 +59,7 @@ def _apply(matrix: FloatArray, offset: FloatArray, t: _Transform) -> tuple[Float
     return m.reshape(21, -1), b.reshape(21)
 
 
-def cell_curveset(cmap: CellMap) -> CurveSet:
+def unit_cell_curveset(cmap: UnitCellMap) -> CurveSet:
     """The cell's own splines (active) and its neighbours' replicas (passive)."""
     ctx, p = cmap.context, cmap.params
     W, C = p.wale_spacing, p.course_spacing
@@ -124,13 +124,13 @@ def cell_curveset(cmap: CellMap) -> CurveSet:
     return CurveSet(matrix=matrix, offset=offset, pieces=tuple(pieces), length_groups=targeted)
 
 
-def cell_contacts(cs: CurveSet, nodes: FloatArray) -> tuple[Contact, ...]:
+def unit_cell_contacts(cs: CurveSet, nodes: FloatArray) -> tuple[Contact, ...]:
     """Return the designed contacts of a cell: crossings of an active piece with another yarn.
 
     Parameters
     ----------
     cs : CurveSet
-        The cell's curve set (:func:`cell_curveset`).
+        The cell's curve set (:func:`unit_cell_curveset`).
     nodes : (N, 3) float
         Its control points.
 
@@ -153,23 +153,20 @@ def cell_contacts(cs: CurveSet, nodes: FloatArray) -> tuple[Contact, ...]:
 
 
 @dataclass(frozen=True)
-class CellResult:
-    """An optimized cell and the figures it was accepted on.
+class UnitCellResult:
+    """An optimized unit cell and the figures it was accepted on.
 
     Distances are centreline distances; ``contact_gaps`` and ``min_gap`` are
     surface gaps (distance - 2 R). ``lengths``/``target_lengths`` (2,) are the
-    leg and head spline lengths.
+    leg and head spline lengths. ``minimization`` is the minimizer's own
+    record (the free variables reached, iterations, convergence).
     """
 
-    context: CellContext
-    x: FloatArray
-    nodes: CellNodes
+    context: UnitCellContext
+    nodes: UnitCellNodes
     energy: EnergyTerms
     initial_energy: EnergyTerms
-    iterations: int
-    evaluations: int
-    converged: bool
-    message: str
+    minimization: MinimizeResult
     seconds: float
     contact_gaps: FloatArray
     min_gap: float
@@ -189,9 +186,9 @@ class CellResult:
                 "curvature": self.energy.curvature,
                 "length": self.energy.length,
             },
-            "iterations": self.iterations,
-            "evaluations": self.evaluations,
-            "converged": self.converged,
+            "iterations": self.minimization.nit,
+            "evaluations": self.minimization.nfev,
+            "converged": self.minimization.success,
             "seconds": self.seconds,
             "min_gap": self.min_gap,
             "contact_gaps": [float(g) for g in self.contact_gaps],
@@ -201,18 +198,18 @@ class CellResult:
         }
 
 
-def optimize_cell(
-    context: CellContext,
+def optimize_unit_cell(
+    context: UnitCellContext,
     params: FabricParams,
     weights: EnergyWeights = DEFAULT_WEIGHTS,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     check: bool = True,
-) -> CellResult:
+) -> UnitCellResult:
     """Optimize one cell; with ``check``, raise :class:`OptimizationError` when a requirement is not met."""
     t0 = time.perf_counter()
-    cmap = cell_map(context, params)
-    cs = cell_curveset(cmap)
-    contacts = cell_contacts(cs, cs.nodes(cmap.x0))
+    cmap = unit_cell_map(context, params)
+    cs = unit_cell_curveset(cmap)
+    contacts = unit_cell_contacts(cs, cs.nodes(cmap.x0))
     R, D, ell = params.yarn_radius, params.contact_distance, params.course_spacing
     fun = energy_function(cs, contacts, R, D, ell, weights)
     _, _, e0 = fun(cmap.x0, True)
@@ -228,16 +225,12 @@ def optimize_cell(
         spl = CatmullRom(cs.piece_nodes(nodes, k))
         u = np.linspace(0, spl.n_segments, 401)
         kmax = max(kmax, float(spl.curvature(u).max()))
-    result = CellResult(
+    result = UnitCellResult(
         context=context,
-        x=x,
         nodes=cmap.nodes(x),
         energy=e1,
         initial_energy=e0,
-        iterations=int(res.nit),
-        evaluations=int(res.nfev),
-        converged=bool(res.success),
-        message=str(res.message),
+        minimization=res,
         seconds=time.perf_counter() - t0,
         contact_gaps=gaps,
         min_gap=min_gap,
@@ -246,16 +239,16 @@ def optimize_cell(
         target_lengths=np.array([g.target for g in cs.length_groups]),
     )
     if check:
-        check_cell(result, params, tolerances)
+        check_unit_cell(result, params, tolerances)
     return result
 
 
-def check_cell(result: CellResult, params: FabricParams, tolerances: Tolerances = DEFAULT_TOLERANCES) -> None:
+def check_unit_cell(result: UnitCellResult, params: FabricParams, tolerances: Tolerances = DEFAULT_TOLERANCES) -> None:
     """Raise :class:`OptimizationError` naming the first unmet requirement."""
     R = params.yarn_radius
     name = f"cell {result.context.name}"
-    if not result.converged:
-        raise OptimizationError(f"{name}: the optimizer did not converge ({result.message})")
+    if not result.minimization.success:
+        raise OptimizationError(f"{name}: the optimizer did not converge ({result.minimization.message})")
     if result.min_gap < -tolerances.interpenetration * R:
         raise OptimizationError(
             f"{name}: yarns interpenetrate by {-result.min_gap:.4g} mm "
@@ -283,22 +276,22 @@ def check_cell(result: CellResult, params: FabricParams, tolerances: Tolerances 
 
 #: Seconds one cell's optimization takes, about (0.11 s measured, eight in
 #: 0.9 s): eight never repay starting workers.
-CELL_SECONDS = 0.1
+UNIT_CELL_SECONDS = 0.1
 
 
-def _optimize_one(args: tuple[int, FabricParams, EnergyWeights, Tolerances, bool]) -> CellResult:
+def _optimize_one(args: tuple[int, FabricParams, EnergyWeights, Tolerances, bool]) -> UnitCellResult:
     index, params, weights, tolerances, check = args
-    return optimize_cell(ALL_CONTEXTS[index], params, weights, tolerances, check)
+    return optimize_unit_cell(ALL_CONTEXTS[index], params, weights, tolerances, check)
 
 
-def optimize_cells(
+def optimize_unit_cells(
     params: FabricParams,
     weights: EnergyWeights = DEFAULT_WEIGHTS,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     workers: int = 1,
     check: bool = True,
     executor: Executor | None = None,
-) -> tuple[CellResult, ...]:
+) -> tuple[UnitCellResult, ...]:
     """Optimize all eight cells.
 
     Through ``executor`` when given (where the work pays for starting
@@ -307,7 +300,7 @@ def optimize_cells(
     """
     jobs = [(k, params, weights, tolerances, check) for k in range(8)]
     if executor is not None:
-        return tuple(map_tasks(executor, _optimize_one, jobs, seconds=CELL_SECONDS * len(jobs)))
+        return tuple(map_tasks(executor, _optimize_one, jobs, seconds=UNIT_CELL_SECONDS * len(jobs)))
     if workers <= 1:
         return tuple(_optimize_one(j) for j in jobs)
     with parallel_executor(workers) as pool:

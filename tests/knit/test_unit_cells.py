@@ -1,7 +1,7 @@
-"""Structural facts about the unit cells (knitcad.knit.cells) and their context rules.
+"""Structural facts about the unit cells (knitcad.knit.unit_cells) and their context rules.
 
 Everything here is on the UN-OPTIMIZED cells (``initial_cells(FabricParams())``
-and ``cell_map(...).x0``), so every identity is an exact consequence of the
+and ``unit_cell_map(...).x0``), so every identity is an exact consequence of the
 coefficient tables, the links and the locks.
 
 Tolerances: coordinates are O(10) mm (W = 21.2). Links are reflections
@@ -21,17 +21,17 @@ import numpy as np
 import pytest
 
 from knitcad.knit.assembly import assemble, initial_cells
-from knitcad.knit.cells import (
+from knitcad.knit.pattern import Pattern, Stitch, resolve_pattern
+from knitcad.knit.unit_cells import (
     ALL_CONTEXTS,
     HEAD_COEFFS,
     N_FREE,
-    CellContext,
     Relation,
-    cell_map,
+    UnitCellContext,
     iter_placements,
     placement,
+    unit_cell_map,
 )
-from knitcad.knit.pattern import Pattern, Stitch, resolve_pattern
 from knitcad.params import FabricParams
 
 EXACT = 1e-12
@@ -96,7 +96,7 @@ def test_placement_all_16_combinations(combo, fill):
     exp_index = 4 * (exp_below is DIFF) + 2 * (exp_above is DIFF) + (exp_left is DIFF)
     assert ctx.index == exp_index
     assert ALL_CONTEXTS[exp_index] == ctx
-    assert CellContext.from_index(exp_index) == ctx
+    assert UnitCellContext.from_index(exp_index) == ctx
 
     # Names are in the purl frame: a neighbour that differs from the centre
     # is written K, one that is the same P, whatever the centre really is.
@@ -130,9 +130,9 @@ def test_contexts_are_eight_and_indexed_stably():
     assert {c.triple for c in ALL_CONTEXTS} == {"PPP", "PPK", "KPK", "KPP"}
     assert len({c.name for c in ALL_CONTEXTS}) == 8
     with pytest.raises(ValueError):
-        CellContext.from_index(8)
+        UnitCellContext.from_index(8)
     with pytest.raises(ValueError):
-        CellContext.from_index(-1)
+        UnitCellContext.from_index(-1)
 
 
 # ---------------------------------------------------------------------------
@@ -196,7 +196,7 @@ def test_iter_placements_covers_rows_0_to_n_rows(spec):
 
 
 # ---------------------------------------------------------------------------
-# cell_map: free variables, links, locks
+# unit_cell_map: free variables, links, locks
 # ---------------------------------------------------------------------------
 
 CONTEXT_IDS = [c.name for c in ALL_CONTEXTS]
@@ -214,7 +214,7 @@ def _random_x(m, seed: int) -> np.ndarray:
 
 @pytest.mark.parametrize("ctx", ALL_CONTEXTS, ids=CONTEXT_IDS)
 def test_cell_map_has_19_free_variables(ctx):
-    m = cell_map(ctx, PARAMS)
+    m = unit_cell_map(ctx, PARAMS)
     assert N_FREE == 19
     assert m.n_free == N_FREE
     assert m.matrix.shape == (42, N_FREE)
@@ -226,7 +226,7 @@ def test_cell_map_has_19_free_variables(ctx):
 
 @pytest.mark.parametrize("ctx", ALL_CONTEXTS, ids=CONTEXT_IDS)
 def test_cell_map_round_trip_is_exact(ctx):
-    m = cell_map(ctx, PARAMS)
+    m = unit_cell_map(ctx, PARAMS)
     np.testing.assert_array_equal(m.free_from_nodes(m.nodes(m.x0)), m.x0)
     for seed in range(3):
         x = _random_x(m, seed)
@@ -236,7 +236,7 @@ def test_cell_map_round_trip_is_exact(ctx):
 @pytest.mark.parametrize("seed", [0, 1, 2])
 @pytest.mark.parametrize("ctx", ALL_CONTEXTS, ids=CONTEXT_IDS)
 def test_cell_map_links_hold_for_random_x(ctx, seed):
-    m = cell_map(ctx, PARAMS)
+    m = unit_cell_map(ctx, PARAMS)
     W = PARAMS.wale_spacing
     nd = m.nodes(_random_x(m, seed))
     leg, head = nd.leg, nd.head
@@ -258,7 +258,7 @@ def test_cell_map_links_hold_for_random_x(ctx, seed):
 
 @pytest.mark.parametrize("ctx", ALL_CONTEXTS, ids=CONTEXT_IDS)
 def test_cell_map_locks_hold_for_random_x(ctx):
-    m = cell_map(ctx, PARAMS)
+    m = unit_cell_map(ctx, PARAMS)
     W, C, R = PARAMS.wale_spacing, PARAMS.course_spacing, PARAMS.yarn_radius
     ref = m.nodes(m.x0)
     for seed in range(5):
@@ -290,7 +290,7 @@ def test_cell_map_locks_hold_for_random_x(ctx):
 @pytest.mark.parametrize("ctx", ALL_CONTEXTS, ids=CONTEXT_IDS)
 def test_initial_cells_are_the_x0_nodes(ctx):
     cells = initial_cells(PARAMS)
-    m = cell_map(ctx, PARAMS)
+    m = unit_cell_map(ctx, PARAMS)
     ref = m.nodes(m.x0)
     np.testing.assert_array_equal(cells.nodes[ctx.index].leg, ref.leg)
     np.testing.assert_array_equal(cells.nodes[ctx.index].head, ref.head)

@@ -1,7 +1,7 @@
 """The eight optimized cells meet the requirements, measured independently of the optimizer.
 
 Each cell's own two splines and the replicas of its neighbours (the problem
-the optimizer solved, from :func:`knitcad.solve.optimize.cell_curveset`) are
+the optimizer solved, from :func:`knitcad.solve.unit_cells.unit_cell_curveset`) are
 measured by ``tests/independent.py`` (scipy, no knitcad kernel).
 """
 
@@ -11,11 +11,11 @@ import independent
 import numpy as np
 import pytest
 
-from knitcad.api import load_or_optimize_cells
+from knitcad.api import load_or_optimize_unit_cells
 from knitcad.errors import OptimizationError
-from knitcad.knit.cells import ALL_CONTEXTS, cell_map
+from knitcad.knit.unit_cells import ALL_CONTEXTS, unit_cell_map
 from knitcad.params import DEFAULT_TOLERANCES, FabricParams
-from knitcad.solve.optimize import cell_curveset
+from knitcad.solve.unit_cells import unit_cell_curveset
 
 pytestmark = pytest.mark.slow
 
@@ -40,10 +40,10 @@ def _pieces(cs, nodes):
 def test_cells_meet_the_requirements(pset):
     p = PARAM_SETS[pset]
     R = p.yarn_radius
-    lib = load_or_optimize_cells(p)
+    lib = load_or_optimize_unit_cells(p)
     for ctx in ALL_CONTEXTS:
-        cmap = cell_map(ctx, p)
-        cs = cell_curveset(cmap)
+        cmap = unit_cell_map(ctx, p)
+        cs = unit_cell_curveset(cmap)
         nodes = cs.nodes(cmap.free_from_nodes(lib.cells.nodes[ctx.index]))
         pieces = _pieces(cs, nodes)
         yarn = [pc.course for pc in cs.pieces]
@@ -69,7 +69,7 @@ def test_impossible_loop_names_the_requirement_and_the_amount(tmp_path, monkeypa
     # the loop to pass without overlap or folding.
     p = FabricParams(wale_spacing=25.0, course_spacing=12.8, yarn_radius=3.0)
     with pytest.raises(OptimizationError) as info:
-        load_or_optimize_cells(p)
+        load_or_optimize_unit_cells(p)
     msg = str(info.value)
     import re
 

@@ -70,7 +70,7 @@ class Relation(Enum):
 
 
 @dataclass(frozen=True)
-class CellContext:
+class UnitCellContext:
     """One of the eight purl-centred cells: relations of below, above, left."""
 
     below: Relation
@@ -100,7 +100,7 @@ class CellContext:
         return f"{self.triple}/L{left}"
 
     @classmethod
-    def from_index(cls, index: int) -> CellContext:
+    def from_index(cls, index: int) -> UnitCellContext:
         """Return the context with index 0..7 (see :attr:`index`)."""
         if not 0 <= index < 8:
             raise ValueError(f"cell index must be 0..7, got {index}")
@@ -111,18 +111,18 @@ class CellContext:
         return cls(below=rel(4), above=rel(2), left=rel(1))
 
 
-ALL_CONTEXTS: tuple[CellContext, ...] = tuple(CellContext.from_index(k) for k in range(8))
+ALL_CONTEXTS: tuple[UnitCellContext, ...] = tuple(UnitCellContext.from_index(k) for k in range(8))
 
 
 @dataclass(frozen=True)
-class CellPlacement:
+class UnitCellPlacement:
     """Which cell a stitch uses and how it is mirrored.
 
     ``z_sign`` is +1 for a purl centre (stored cell as is) and -1 for a knit
     centre (the Z-mirror of the purl cell).
     """
 
-    context: CellContext
+    context: UnitCellContext
     z_sign: int
 
     @property
@@ -141,7 +141,7 @@ def _relation(centre: Stitch, other: Stitch | None) -> Relation:
     return Relation.DIFFERENT
 
 
-def placement(pattern: Pattern, i: int, j: int, periodic: bool = False) -> CellPlacement:
+def placement(pattern: Pattern, i: int, j: int, periodic: bool = False) -> UnitCellPlacement:
     """Cell and mirror for stitch ``(i, j)``.
 
     Free edges (the default): rows above the top (``j == pattern.n_rows``)
@@ -165,14 +165,14 @@ def placement(pattern: Pattern, i: int, j: int, periodic: bool = False) -> CellP
         below = pattern.get(i, j - 1) if j - 1 <= top else centre
         above = pattern.get(i, j + 1) if j + 1 <= top else None
         left = pattern.get(i - 1, jj)
-    ctx = CellContext(
+    ctx = UnitCellContext(
         below=_relation(centre, below),
         above=_relation(centre, above),
         left=_relation(centre, left),
     )
     # Knit = Z-mirror of purl: on the purl cell the legs pass behind (-Z) the
     # head below; on a knit stitch they pass in front (+Z).
-    return CellPlacement(context=ctx, z_sign=-1 if centre is Stitch.KNIT else 1)
+    return UnitCellPlacement(context=ctx, z_sign=-1 if centre is Stitch.KNIT else 1)
 
 
 # ---------------------------------------------------------------------------
@@ -238,7 +238,7 @@ N_FREE = 19
 
 
 @dataclass(frozen=True)
-class CellNodes:
+class UnitCellNodes:
     """Control points of one cell in its own frame.
 
     ``leg`` (7, 3) float: leg nodes 0..6, course ``j`` frame.
@@ -250,7 +250,7 @@ class CellNodes:
 
 
 @dataclass(frozen=True)
-class CellMap:
+class UnitCellMap:
     """The one place where links and locks live: free vector <-> control points.
 
     ``nodes = (matrix @ x + offset)`` reshaped to (14, 3): rows 0..6 leg nodes
@@ -258,7 +258,7 @@ class CellMap:
     a reflection or translation and every lock a constant.
     """
 
-    context: CellContext
+    context: UnitCellContext
     params: FabricParams
     matrix: FloatArray  # (42, n_free)
     offset: FloatArray  # (42,)
@@ -270,13 +270,13 @@ class CellMap:
         """Number of free variables."""
         return self.x0.size
 
-    def nodes(self, x: FloatArray) -> CellNodes:
+    def nodes(self, x: FloatArray) -> UnitCellNodes:
         """Return the control points for free variables ``x`` (n_free,)."""
         flat = self.matrix @ np.asarray(x, dtype=float) + self.offset
         p = flat.reshape(14, 3)
-        return CellNodes(leg=p[:7].copy(), head=p[7:].copy())
+        return UnitCellNodes(leg=p[:7].copy(), head=p[7:].copy())
 
-    def free_from_nodes(self, nodes: CellNodes) -> FloatArray:
+    def free_from_nodes(self, nodes: UnitCellNodes) -> FloatArray:
         """Inverse map: read the free variables off a set of control points."""
         flat = np.concatenate([nodes.leg, nodes.head]).reshape(-1)
         x = np.empty(self.n_free)
@@ -301,7 +301,7 @@ def _sinker_z(relation: Relation, params: FabricParams) -> float:
     return 0.0 if relation is Relation.DIFFERENT else SINKER_Z_SAME * params.yarn_radius
 
 
-def initial_nodes(context: CellContext, params: FabricParams) -> tuple[FloatArray, FloatArray]:
+def initial_nodes(context: UnitCellContext, params: FabricParams) -> tuple[FloatArray, FloatArray]:
     """Initial interior nodes, unlinked: leg 1..5 (5, 3) and head 2..5 (4, 3)."""
     scale = np.array([params.wale_spacing, params.course_spacing, params.yarn_radius])
     leg = LEG_COEFFS * scale
@@ -311,7 +311,7 @@ def initial_nodes(context: CellContext, params: FabricParams) -> tuple[FloatArra
     return leg, head
 
 
-def cell_map(context: CellContext, params: FabricParams) -> CellMap:
+def unit_cell_map(context: UnitCellContext, params: FabricParams) -> UnitCellMap:
     """Build the affine free-variable map of one cell."""
     W = params.wale_spacing
     leg_init, head_init = initial_nodes(context, params)
@@ -377,10 +377,10 @@ def cell_map(context: CellContext, params: FabricParams) -> CellMap:
     A.setflags(write=False)
     b.setflags(write=False)
     x0.setflags(write=False)
-    return CellMap(context=context, params=params, matrix=A, offset=b, x0=x0, names=tuple(names))
+    return UnitCellMap(context=context, params=params, matrix=A, offset=b, x0=x0, names=tuple(names))
 
 
-def iter_placements(pattern: Pattern, periodic: bool = False) -> Iterator[tuple[int, int, CellPlacement]]:
+def iter_placements(pattern: Pattern, periodic: bool = False) -> Iterator[tuple[int, int, UnitCellPlacement]]:
     """Every cell of a fabric: rows 0..n_rows (the last row holds heads only).
 
     ``periodic``: rows 0..n_rows - 1; row 0's cell holds the head of the top
