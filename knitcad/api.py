@@ -236,10 +236,10 @@ class FabricModel:
         if self.periodic:
             return self.periodic_cell.solids
         if self._solids is None:
-            from .cad import sweep_fabric
+            from .cad import make_yarn_solids
 
             t0 = time.perf_counter()
-            self._solids = sweep_fabric(
+            self._solids = make_yarn_solids(
                 list(self.centrelines),
                 self.params.yarn_radius,
                 progress=self.progress,
@@ -307,31 +307,31 @@ class FabricModel:
             rep.raise_if_failed()
         return rep
 
-    def export_step(self, path: str | Path) -> Path:
-        """Write the solids to a STEP file (:func:`knitcad.cad.export_step`) and return its path.
+    def write_step(self, path: str | Path) -> Path:
+        """Write the solids to a STEP file (:func:`knitcad.cad.write_step`) and return its path.
 
         A periodic cell's pieces have planar cut faces, which the direct
         writer (tubes only) does not write: OpenCascade's writer writes them.
         """
-        from .cad import StepWriter, export_step
+        from .cad import StepWriter, write_step
 
         t0 = time.perf_counter()
         writer = StepWriter.OCCT if self.periodic else StepWriter.DIRECT
-        out = export_step(self.solids, path, writer=writer)
+        out = write_step(self.solids, path, writer=writer)
         self.timings["export_step"] = time.perf_counter() - t0
         return out
 
-    def export_iges(self, path: str | Path) -> Path:
-        """Write the solids to an IGES file (:func:`knitcad.cad.export_iges`) and return its path."""
-        from .cad import export_iges
+    def write_iges(self, path: str | Path) -> Path:
+        """Write the solids to an IGES file (:func:`knitcad.cad.write_iges`) and return its path."""
+        from .cad import write_iges
 
         t0 = time.perf_counter()
-        out = export_iges(self.solids, path)
+        out = write_iges(self.solids, path)
         self.timings["export_iges"] = time.perf_counter() - t0
         return out
 
-    def export_glb(self, path: str | Path, *, deflection: float | None = None) -> Path:
-        """Write the solids as binary glTF (:func:`knitcad.cad.export_glb`) and return its path.
+    def write_glb(self, path: str | Path, *, deflection: float | None = None) -> Path:
+        """Write the solids as binary glTF (:func:`knitcad.cad.write_glb`) and return its path.
 
         One closed, named, coloured triangle mesh per course, tessellated from
         the solids by OpenCascade, in metres (model mm times 1e-3).
@@ -349,13 +349,13 @@ class FabricModel:
         Path
             The path written; :meth:`report` then has a ``glb`` section.
         """
-        from .cad import export_glb
+        from .cad import write_glb
 
         solids = self.solids
         d = deflection if deflection is not None else self.tolerances.tessellation * self.params.yarn_radius
         stitches = self.pattern.n_cols * self.pattern.n_rows
         t0 = time.perf_counter()
-        self._glb = export_glb(
+        self._glb = write_glb(
             solids,
             path,
             deflection=d,
@@ -370,9 +370,9 @@ class FabricModel:
         """Write ``yarns.json`` (:mod:`knitcad.io.yarns_json`) and return its path."""
         return write_yarns_json(path, self.yarns, box=self.box.box if self.periodic else None)
 
-    def render_preview(self, path: str | Path) -> Path:
-        """Render ``preview.png`` (:func:`knitcad.io.preview.render_preview`) and return its path."""
-        from .io.preview import preview_title, render_preview
+    def write_preview(self, path: str | Path) -> Path:
+        """Render ``preview.png`` (:func:`knitcad.io.preview.write_preview`) and return its path."""
+        from .io.preview import preview_title, write_preview
 
         t0 = time.perf_counter()
         rows = self.pattern.to_string().split(";")
@@ -383,7 +383,7 @@ class FabricModel:
             paths, rows = list(tiled.courses), tiled.pattern.to_string().split(";")
             label, numbers = title.split("\n", 1)
             title = f"{label}, periodic cell tiled 3 x 3\n{numbers}"
-        render_preview(paths, self.params.yarn_radius, rows, path, title=title)
+        write_preview(paths, self.params.yarn_radius, rows, path, title=title)
         self.timings["preview"] = time.perf_counter() - t0
         return Path(path)
 
@@ -591,6 +591,10 @@ class FabricModel:
     geometry = deprecated_alias("measurements", owner="FabricModel", prop=True)
     library = deprecated_alias("unit_cells", owner="FabricModel", prop=True)
     cell = deprecated_alias("periodic_cell", owner="FabricModel", prop=True)
+    export_step = deprecated_alias("write_step", owner="FabricModel")
+    export_iges = deprecated_alias("write_iges", owner="FabricModel")
+    export_glb = deprecated_alias("write_glb", owner="FabricModel")
+    render_preview = deprecated_alias("write_preview", owner="FabricModel")
 
 
 def build(

@@ -153,7 +153,8 @@ class SizeError(UsageError):
     """A run is estimated to take too long or need too much memory."""
 
 
-def _duration(seconds: float) -> str:
+def format_duration(seconds: float) -> str:
+    """A duration as people read it: ``45 s`` below 2 minutes, ``75 min`` below 2 hours, then ``2.5 h``."""
     if seconds < 120:
         return f"{seconds:.0f} s"
     if seconds < 7200:
@@ -192,11 +193,11 @@ def check_size(
     too_big = avail is not None and est.megabytes > MAX_MEMORY_FRACTION * avail
     if not (too_long or too_big):
         return
-    limits = f"{_duration(MAX_SECONDS)}"
+    limits = f"{format_duration(MAX_SECONDS)}"
     if avail is not None:
         limits += f" and {MAX_MEMORY_FRACTION:.0%} of the {avail / 1024:.1f} GB available now"
     raise SizeError(
-        f"{what} ({est.stitches:,} stitches) is estimated to take {_duration(est.seconds)} and "
+        f"{what} ({est.stitches:,} stitches) is estimated to take {format_duration(est.seconds)} and "
         f"{est.megabytes / 1024:.1f} GB, beyond the limits ({limits}); "
         f"use a smaller pattern, or {flag} to run it anyway"
     )

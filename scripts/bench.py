@@ -96,10 +96,10 @@ def child(kind: str, n: int, workers: int | None, periodic: bool = False) -> dic
             solids = f.solids
             rep = f.interference()
             row["passed"] = rep.passed
-            step = f.export_step(Path(tmp) / "f.step")
-            iges = f.export_iges(Path(tmp) / "f.iges")
+            step = f.write_step(Path(tmp) / "f.step")
+            iges = f.write_iges(Path(tmp) / "f.iges")
             if periodic:  # the tiled preview is a stage of the cell's job (sizing counts it)
-                f.render_preview(Path(tmp) / "preview.png")
+                f.write_preview(Path(tmp) / "preview.png")
             row["step_mb"] = step.stat().st_size / 1e6
             row["iges_mb"] = iges.stat().st_size / 1e6
             row["spans"] = sum(s.tube.spans for s in solids if s.tube is not None)

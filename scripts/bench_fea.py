@@ -41,7 +41,7 @@ def _load() -> float:
 
 
 def cantilever(_: argparse.Namespace) -> None:
-    from knitcad.cad import export_step, sweep_fabric
+    from knitcad.cad import make_yarn_solids, write_step
     from knitcad.fea.mesh import mesh_step
 
     R = knitcad.FabricParams().yarn_radius
@@ -51,7 +51,7 @@ def cantilever(_: argparse.Namespace) -> None:
         m = hex_cantilever_mesh(R, L)
         rows.append(("C3D20R 8 around, h = 2R (default)", m, run_cantilever(m, Path(tmp) / "hex", length=L, radius=R)))
         path = straight_yarn(L)
-        step = export_step(sweep_fabric([path], R, check_curvature=False), Path(tmp) / "tube.step")
+        step = write_step(make_yarn_solids([path], R, check_curvature=False), Path(tmp) / "tube.step")
         for order, size in ((1, 0.5), (2, 0.5), (2, 0.75), (2, 1.0)):
             vm = mesh_step(step, element_size=size * R, order=order, course_names=["course_00"])
             r = run_cantilever(vm, Path(tmp) / f"tet{order}_{size}", length=L, radius=R)

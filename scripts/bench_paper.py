@@ -32,8 +32,8 @@ def one_run(pattern: str, out: Path) -> dict[str, float]:
     report = fabric.interference()
     if not report.passed:
         raise SystemExit(f"interference check failed: {report.failures[:1]}")
-    fabric.export_step(out / "fabric.step")
-    fabric.export_iges(out / "fabric.iges")
+    fabric.write_step(out / "fabric.step")
+    fabric.write_iges(out / "fabric.iges")
     t = dict(fabric.timings)
     t["total"] = time.perf_counter() - t0
     return t

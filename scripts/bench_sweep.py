@@ -97,11 +97,8 @@ def serial_child(study_json: str, out: Path) -> None:
 def serial(out: Path) -> tuple[float, list[dict]]:
     out.mkdir(parents=True)
     t0 = time.perf_counter()
-    code = (
-        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench_sweep; "
-        f"bench_sweep.serial_child({json.dumps(STUDY)!r}, __import__('pathlib').Path({str(out)!r}))"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True)
+    # This script again, in a fresh process (knitcad from the installed package, nothing put on sys.path).
+    subprocess.run([sys.executable, __file__, "--serial-child", json.dumps(STUDY), str(out)], check=True)
     wall = time.perf_counter() - t0
     return wall, json.loads((out / "rows.json").read_text())
 
@@ -215,4 +212,7 @@ def plot(summary: dict, path: Path) -> None:
 
 
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--serial-child"]:
+        serial_child(sys.argv[2], Path(sys.argv[3]))
+        raise SystemExit(0)
     raise SystemExit(main())

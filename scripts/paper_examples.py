@@ -51,10 +51,10 @@ def main(argv: list[str] | None = None) -> int:
         d.mkdir(exist_ok=True)
         t0 = time.perf_counter()
         f = knitcad.build(pattern, params)
-        f.export_step(d / "fabric.step")
-        f.export_iges(d / "fabric.iges")
+        f.write_step(d / "fabric.step")
+        f.write_iges(d / "fabric.iges")
         f.write_yarns_json(d / "yarns.json")
-        f.render_preview(d / "preview.png")
+        f.write_preview(d / "preview.png")
         inter = None if a.no_check else f.interference()
         f.write_report(d / "report.json")
         g = f.measurements

@@ -89,10 +89,10 @@ def main(argv: list[str] | None = None) -> int:
         inter = model.interference()
         tiled = model._tiled
         assert tiled is not None
-        model.export_step(d / "fabric.step")
-        model.export_iges(d / "fabric.iges")
+        model.write_step(d / "fabric.step")
+        model.write_iges(d / "fabric.iges")
         model.write_yarns_json(d / "yarns.json")
-        model.render_preview(d / "preview.png")
+        model.write_preview(d / "preview.png")
         model.write_report(d / "report.json")
         passed = inter.passed and model.measurements.passed and cell.max_face_distance <= 1e-6 * R
         ok &= passed

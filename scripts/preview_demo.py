@@ -15,7 +15,7 @@ import argparse
 import time
 from pathlib import Path
 
-from knitcad.io.preview import demo_paths, render_preview
+from knitcad.io.preview import demo_paths, write_preview
 from knitcad.params import FabricParams
 
 
@@ -30,7 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     paths = demo_paths(args.pattern, params=FabricParams(yarn_radius=args.radius))
     title = args.title if args.title is not None else f"demo (synthetic loops): {args.pattern}"
-    render_preview(paths, args.radius, args.pattern.split(";"), args.out, title=title, dpi=args.dpi)
+    write_preview(paths, args.radius, args.pattern.split(";"), args.out, title=title, dpi=args.dpi)
     n_seg = sum(p.n_segments for p in paths)
     print(f"wrote {args.out} ({len(paths)} courses, {n_seg} Bezier segments) in {time.perf_counter() - t0:.2f} s")
     return 0

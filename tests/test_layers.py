@@ -36,7 +36,7 @@ def test_an_upward_import_breaks_the_layers(tmp_path: Path) -> None:
         + textwrap.dedent("""
 
         def _upward() -> None:
-            from ..cad import export_step  # noqa: F401
+            from ..cad import write_step  # noqa: F401
         """)
     )
     env_path = str(tmp_path)

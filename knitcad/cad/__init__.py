@@ -13,20 +13,20 @@ measured volume and area), interference reports and files.
 
 from __future__ import annotations
 
-from .export import (
+from .files import (
     StepWriter,
-    export_iges,
-    export_step,
     iges_entity_counts,
     iges_spline_degrees,
     read_iges,
     read_step,
     to_assembly,
+    write_iges,
+    write_step,
 )
-from .gltf import GLB_SCALE, GlbExport, GlbMesh, export_glb
+from .gltf import GLB_SCALE, GlbExport, GlbMesh, write_glb
 from .interference import CourseRecord, InterferenceReport, Proof, check_interference
 from .pairs import PairRecord
-from .solids import SweepError, SweepMethod, YarnSolid, sweep_fabric, sweep_piece, sweep_yarn
+from .solids import SolidMethod, YarnSolid, YarnSolidError, make_piece_solid, make_yarn_solid, make_yarn_solids
 from .step_validation import StepReadError, StepValidationReport, validate_step_file
 
 __all__ = [
@@ -40,20 +40,20 @@ __all__ = [
     "StepReadError",
     "StepValidationReport",
     "StepWriter",
-    "SweepError",
-    "SweepMethod",
+    "YarnSolidError",
+    "SolidMethod",
     "YarnSolid",
     "check_interference",
-    "export_glb",
-    "export_iges",
-    "export_step",
+    "write_glb",
+    "write_iges",
+    "write_step",
     "iges_entity_counts",
     "iges_spline_degrees",
     "read_iges",
     "read_step",
-    "sweep_fabric",
-    "sweep_piece",
-    "sweep_yarn",
+    "make_yarn_solids",
+    "make_piece_solid",
+    "make_yarn_solid",
     "to_assembly",
     "validate_step_file",
 ]

@@ -34,10 +34,10 @@ from ..errors import CadError
 from ..io.palette import RGB, course_colours, linear_rgb
 from ..parallel import map_tasks, runs_inline
 from . import _occ
-from .export import check_solids, write_file
+from .files import check_solids, write_file
 from .solids import YarnSolid
 
-__all__ = ["GLB_SCALE", "GlbExport", "GlbMesh", "export_glb"]
+__all__ = ["GLB_SCALE", "GlbExport", "GlbMesh", "write_glb"]
 
 #: Metres per model unit (millimetre): glTF's unit is the metre.
 GLB_SCALE = 1e-3
@@ -73,7 +73,7 @@ class GlbMesh:
 
 @dataclass(frozen=True)
 class GlbExport:
-    """What :func:`export_glb` wrote.
+    """What :func:`write_glb` wrote.
 
     Attributes
     ----------
@@ -130,7 +130,7 @@ def _triangulate_task(task: tuple[str, TopoDS_Shape | bytes, float, float]) -> _
         raise CadError(f"{name}: {exc}") from exc
 
 
-def export_glb(
+def write_glb(
     solids: Sequence[YarnSolid],
     path: str | os.PathLike[str],
     *,

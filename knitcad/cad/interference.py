@@ -310,7 +310,7 @@ def check_interference(
     ----------
     solids : sequence of YarnSolid
         The written solids, one per course, built by
-        :func:`knitcad.cad.solids.sweep_fabric` (they carry their tubes).
+        :func:`knitcad.cad.solids.make_yarn_solids` (they carry their tubes).
     paths : sequence of YarnPath
         Their centrelines, in the same order.
     tolerances : Tolerances
@@ -331,7 +331,7 @@ def check_interference(
         raise CadError(f"got {len(solids)} solids for {len(paths)} centrelines")
     missing = [s.name for s in solids if s.tube is None]
     if missing:
-        raise CadError(f"{missing[0]}: the interference check needs the cubic tube solids (SweepMethod.NURBS)")
+        raise CadError(f"{missing[0]}: the interference check needs the cubic tube solids (SolidMethod.NURBS)")
     t_start = time.perf_counter()
     radius = float(solids[0].radius) if solids else 0.0
     tick = progress if progress is not None else (lambda stage, k, n: None)

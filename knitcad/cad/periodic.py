@@ -7,7 +7,7 @@ faces on opposite sides of the box are one geometry, translated:
 1. **X faces, without a boolean.** Each course is swept over one X period,
    from the apex of column 0 to the same apex one period on
    (:func:`~knitcad.solve.periodic_box.period_chain`): the usual checked
-   cubic NURBS tube (:func:`~knitcad.cad.solids.sweep_piece`). The tangent at
+   cubic NURBS tube (:func:`~knitcad.cad.solids.make_piece_solid`). The tangent at
    an apex is along X, so its end caps are the yarn's exact circular section
    lying on the planes ``x = x0`` and ``x = x0 + px``, centred on points one
    period apart.
@@ -60,7 +60,7 @@ from ..solve.periodic_box import (
 )
 from . import _occ
 from .interference import InterferenceReport, check_interference
-from .solids import CHECK_EPS, SweepError, YarnSolid, bezier_length, sweep_fabric, sweep_piece
+from .solids import CHECK_EPS, YarnSolid, YarnSolidError, bezier_length, make_piece_solid, make_yarn_solids
 
 if TYPE_CHECKING:
     from OCP.TopoDS import TopoDS_Shape
@@ -220,7 +220,7 @@ def _course_pieces(
     """Sweep one course over its X period, split it at the Y faces, and return its tube and pieces."""
     periods = box.periods
     chain = period_chain(path, periods)
-    tube = sweep_piece(chain, radius, f"{course_name(j)}_period", j, tolerances=tolerances)
+    tube = make_piece_solid(chain, radius, f"{course_name(j)}_period", j, tolerances=tolerances)
     # The planes the centreline crosses: the box keeps every other plane clear of the tube (it may meet
     # a yarn only where the yarn crosses it steeply), and the count of parts is checked below.
     lo, hi = chain.reshape(-1, 3).min(axis=0) - radius, chain.reshape(-1, 3).max(axis=0) + radius
@@ -230,7 +230,9 @@ def _course_pieces(
     parts = _occ.split_by_planes(tube.shape, np.array([0.0, 1.0, 0.0]), planes, half) if planes.size else [tube.shape]
     mine = [p for p in pieces if p.course == j]
     if len(parts) != len(mine):
-        raise SweepError(path.name, "solid", f"the Y faces cut the tube into {len(parts)} solids, expected {len(mine)}")
+        raise YarnSolidError(
+            path.name, "solid", f"the Y faces cut the tube into {len(parts)} solids, expected {len(mine)}"
+        )
     total = 0.0
     out = []
     used: set[int] = set()
@@ -241,21 +243,21 @@ def _course_pieces(
         near = [k for k, b in enumerate(rough) if k not in used and np.all(b[0] <= point) and np.all(point <= b[1])]
         hits = [k for k in near if _occ.inside(parts[k], point)]
         if len(hits) != 1:
-            raise SweepError(cp.name, "solid", f"its centreline lies in {len(hits)} of the split solids")
+            raise YarnSolidError(cp.name, "solid", f"its centreline lies in {len(hits)} of the split solids")
         used.add(hits[0])
         shape = _occ.translated(parts[hits[0]], periods.vector(0, -cp.source))
         found = _occ.solids(shape)
         if len(found) != 1 or not _occ.is_valid(found[0]):
-            raise SweepError(cp.name, "validity", "the cut piece is not one valid solid")
+            raise YarnSolidError(cp.name, "validity", "the cut piece is not one valid solid")
         if _occ.free_edge_count(found[0]):
-            raise SweepError(cp.name, "free-edges", "the cut piece's shell is not closed")
+            raise YarnSolidError(cp.name, "free-edges", "the cut piece's shell is not closed")
         v = _occ.volume(found[0], VOLUME_EPS)
         a = _occ.area(found[0], CHECK_EPS)
         length = bezier_length(cp.bezier)
         # An oblique cut gains on one side what it loses on the other: pi R^2 L holds to the bend's effect.
         v_exp = math.pi * radius * radius * length
         if abs(v / v_exp - 1.0) > tolerances.solid_volume:
-            raise SweepError(cp.name, "volume", f"volume {v:.6g} differs from pi R^2 L = {v_exp:.6g}")
+            raise YarnSolidError(cp.name, "volume", f"volume {v:.6g} differs from pi R^2 L = {v_exp:.6g}")
         total += v
         out.append(
             CellPiece(
@@ -277,7 +279,7 @@ def _course_pieces(
         )
     v_tube = _occ.volume(tube.shape, VOLUME_EPS)
     if abs(total / v_tube - 1.0) > SPLIT_VOLUME:
-        raise SweepError(path.name, "volume", f"its pieces hold {total:.9g} of its tube's {v_tube:.9g}")
+        raise YarnSolidError(path.name, "volume", f"its pieces hold {total:.9g} of its tube's {v_tube:.9g}")
     return tube, out
 
 
@@ -379,7 +381,7 @@ def periodic_cell(
 
     Raises
     ------
-    SweepError
+    YarnSolidError
         A tube or a piece fails its checks.
     CadError
         A cut face has no partner, or a partner is farther than
@@ -476,7 +478,7 @@ def tiled_check(
     t0 = time.perf_counter()
     tiled = tiling(fabric, tiles)
     R = fabric.params.yarn_radius
-    solids = sweep_fabric(list(tiled.courses), R, tolerances=tolerances, executor=executor)
+    solids = make_yarn_solids(list(tiled.courses), R, tolerances=tolerances, executor=executor)
     rep = check_interference(solids, list(tiled.courses), tolerances, strict=strict, executor=executor)
     geometry = measure_centrelines(tiled, tolerances)
     # The tiling's contacts are held to the same gap as any fabric's: a

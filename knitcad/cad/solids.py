@@ -8,7 +8,7 @@ two planar caps (:mod:`knitcad.cad._brep`). These are the solids the
 interference check intersects and both files carry: STEP from their poles
 (:mod:`knitcad.cad.step_writer`), IGES through OpenCascade.
 
-Each solid is held to the checks below; a failure raises :class:`SweepError`
+Each solid is held to the checks below; a failure raises :class:`YarnSolidError`
 naming the course and the stage:
 
 ========================  =====================================================
@@ -34,7 +34,7 @@ tenth of the cost of 1e-6). The identities ``V = pi R^2 L`` and
 itself, so the 0.2 % tolerance catches pinched or twisted sweeps, not
 modelling error.
 
-:attr:`SweepMethod.PIPE_SHELL` (``BRepOffsetAPI_MakePipeShell``, corrected
+:attr:`SolidMethod.PIPE_SHELL` (``BRepOffsetAPI_MakePipeShell``, corrected
 Frenet, faces of degree 6 x 5-11) is OpenCascade's own sweep of the same
 tube, kept as an independent construction to check this one against.
 """
@@ -63,30 +63,30 @@ from . import _brep, _occ
 
 __all__ = [
     "CHECK_EPS",
-    "SweepError",
-    "SweepMethod",
+    "YarnSolidError",
+    "SolidMethod",
     "YarnSolid",
     "bezier_length",
     "min_curvature_radius",
-    "sweep_fabric",
-    "sweep_piece",
-    "sweep_yarn",
+    "make_yarn_solids",
+    "make_piece_solid",
+    "make_yarn_solid",
 ]
 
 #: Relative accuracy of the volume and area integrals of the solid checks.
 CHECK_EPS = 1e-3
 
-SWEEP_STAGES = ("wire", "sweep", "solid", "validity", "free-edges", "self-interference", "volume", "area")
+SOLID_STAGES = ("wire", "sweep", "solid", "validity", "free-edges", "self-interference", "volume", "area")
 
 
-class SweepMethod(Enum):
+class SolidMethod(Enum):
     """How the circle is swept along the centreline (see the module notes)."""
 
     NURBS = "nurbs"
     PIPE_SHELL = "pipe-shell"
 
 
-class SweepError(CadError):
+class YarnSolidError(CadError):
     """A yarn (or piece) could not be swept into a valid, accurate solid.
 
     Attributes
@@ -94,7 +94,7 @@ class SweepError(CadError):
     course : str
         Name of the course or piece (``course_03``).
     stage : str
-        One of :data:`SWEEP_STAGES`.
+        One of :data:`SOLID_STAGES`.
     detail : str
         What failed.
     """
@@ -103,10 +103,10 @@ class SweepError(CadError):
         self.course = course
         self.stage = stage
         self.detail = detail
-        super().__init__(f"{course}: sweep failed at stage '{stage}': {detail}")
+        super().__init__(f"{course}: the solid failed at stage '{stage}': {detail}")
 
     def __reduce__(self) -> tuple[Any, ...]:  # picklable across worker processes
-        return (SweepError, (self.course, self.stage, self.detail))
+        return (YarnSolidError, (self.course, self.stage, self.detail))
 
 
 @dataclass(frozen=True)
@@ -132,7 +132,7 @@ class YarnSolid:
     bezier : (s, 4, 3) float or None
         The centreline swept.
     method : str
-        The :class:`SweepMethod` value.
+        The :class:`SolidMethod` value.
     tube : Tube or None
         The cubic patches (NURBS solids), what the STEP writer writes.
     surface_error : float
@@ -149,7 +149,7 @@ class YarnSolid:
     expected_area: float
     radius: float
     bezier: FloatArray | None = field(default=None, repr=False, compare=False)
-    method: str = SweepMethod.NURBS.value
+    method: str = SolidMethod.NURBS.value
     tube: Tube | None = field(default=None, repr=False, compare=False)
     surface_error: float = 0.0
 
@@ -208,13 +208,13 @@ def min_curvature_radius(bezier: FloatArray, per_segment: int = 64) -> tuple[flo
 
 def _check_input(bez: FloatArray, radius: float, name: str, check_curvature: bool) -> None:
     if not (math.isfinite(radius) and radius > 0.0):
-        raise SweepError(name, "wire", f"radius must be positive and finite, got {radius!r}")
+        raise YarnSolidError(name, "wire", f"radius must be positive and finite, got {radius!r}")
     if bez.ndim != 3 or bez.shape[1:] != (4, 3) or bez.shape[0] < 1 or not np.all(np.isfinite(bez)):
-        raise SweepError(name, "wire", f"Bezier segments must be finite with shape (m, 4, 3), got {bez.shape}")
+        raise YarnSolidError(name, "wire", f"Bezier segments must be finite with shape (m, 4, 3), got {bez.shape}")
     if check_curvature:
         rho, seg = min_curvature_radius(bez)
         if rho < radius:
-            raise SweepError(
+            raise YarnSolidError(
                 name,
                 "wire",
                 f"centreline radius of curvature {rho:.4g} in segment {seg} is smaller than "
@@ -232,43 +232,43 @@ def _checked(
     length: float,
     tolerances: Tolerances,
     strict: bool,
-    method: SweepMethod,
+    method: SolidMethod,
     tube: Tube | None,
 ) -> YarnSolid:
     """Hold a built shape to the checks of the module notes; return the record."""
     if shape is None:
-        raise SweepError(
+        raise YarnSolidError(
             name, failed, f"{method.value} sweep not done (does the path bend tighter than R = {radius:g}?)"
         )
     found = _occ.solids(shape)
     if len(found) != 1:
-        raise SweepError(name, "solid", f"expected one solid, got {len(found)}")
+        raise YarnSolidError(name, "solid", f"expected one solid, got {len(found)}")
     solid = found[0]
     caps = _occ.planar_faces(solid)
     if len(caps) != 2:
-        raise SweepError(name, "solid", f"expected two planar end caps, got {len(caps)} planar faces")
+        raise YarnSolidError(name, "solid", f"expected two planar end caps, got {len(caps)} planar faces")
     cap_area = math.pi * radius * radius
     for cap in caps:
         a = _occ.area(cap, CHECK_EPS)
         if abs(a / cap_area - 1.0) > tolerances.solid_area:
-            raise SweepError(name, "solid", f"end cap area {a:.6g} differs from pi R^2 = {cap_area:.6g}")
+            raise YarnSolidError(name, "solid", f"end cap area {a:.6g} differs from pi R^2 = {cap_area:.6g}")
     if not _occ.is_valid(solid):
-        raise SweepError(name, "validity", "BRepCheck_Analyzer reports an invalid shape")
+        raise YarnSolidError(name, "validity", "BRepCheck_Analyzer reports an invalid shape")
     n_free = _occ.free_edge_count(solid)
     if n_free:
-        raise SweepError(name, "free-edges", f"{n_free} free edge(s): the shell is not closed")
+        raise YarnSolidError(name, "free-edges", f"{n_free} free edge(s): the shell is not closed")
     if strict and _occ.self_interference_faults(solid):
-        raise SweepError(name, "self-interference", "BOPAlgo_ArgumentAnalyzer finds self-interference")
+        raise YarnSolidError(name, "self-interference", "BOPAlgo_ArgumentAnalyzer finds self-interference")
     v = _occ.volume(solid, CHECK_EPS)
     a = _occ.area(solid, CHECK_EPS)
     v_exp = math.pi * radius * radius * length
     a_exp = 2.0 * math.pi * radius * length + 2.0 * cap_area
     if not abs(v / v_exp - 1.0) <= tolerances.solid_volume:
-        raise SweepError(
+        raise YarnSolidError(
             name, "volume", f"volume {v:.6g} differs from pi R^2 L = {v_exp:.6g} by {v / v_exp - 1.0:+.3%}"
         )
     if not abs(a / a_exp - 1.0) <= tolerances.solid_area:
-        raise SweepError(
+        raise YarnSolidError(
             name, "area", f"area {a:.6g} differs from 2 pi R L + 2 pi R^2 = {a_exp:.6g} by {a / a_exp - 1.0:+.3%}"
         )
     return YarnSolid(
@@ -290,14 +290,14 @@ def _checked(
 
 def _tube_solid(name: str, tube: Tube, radius: float, tolerances: Tolerances) -> TopoDS_Shape:
     if tube.frame_error > tolerances.tube_surface * radius:
-        raise SweepError(
+        raise YarnSolidError(
             name, "sweep", f"the cubic tube misses the exact tube by {tube.frame_error:.3g} mm even at the finest "
             f"subdivision (allowed {tolerances.tube_surface:g} R); does the path bend tighter than R?",
         )  # fmt: skip
     return _brep.tube_solid(tube, radius).solid
 
 
-def sweep_piece(
+def make_piece_solid(
     bezier: FloatArray,
     radius: float,
     name: str,
@@ -307,7 +307,7 @@ def sweep_piece(
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     check_curvature: bool = True,
     strict: bool = False,
-    method: SweepMethod = SweepMethod.NURBS,
+    method: SolidMethod = SolidMethod.NURBS,
 ) -> YarnSolid:
     """Sweep a circle of ``radius`` along Bezier segments (m, 4, 3) and check the solid.
 
@@ -329,7 +329,7 @@ def sweep_piece(
         Reject a centreline bending tighter than R before any kernel call.
     strict : bool
         Also run ``BOPAlgo_ArgumentAnalyzer`` (self-interference).
-    method : SweepMethod
+    method : SolidMethod
         The cubic tube (default) or OpenCascade's pipe shell.
 
     Returns
@@ -339,14 +339,14 @@ def sweep_piece(
 
     Raises
     ------
-    SweepError
+    YarnSolidError
         Naming the stage that failed.
     """
     bez = np.asarray(bezier, dtype=float)
     _check_input(bez, radius, name, check_curvature)
     length_ = bezier_length(bez) if length is None else float(length)
-    method = SweepMethod(method)
-    if method is SweepMethod.NURBS:
+    method = SolidMethod(method)
+    if method is SolidMethod.NURBS:
         tube = tubes([bez], radius, tolerances.tube_surface * radius)[0]
         shape: TopoDS_Shape | None = _tube_solid(name, tube, radius, tolerances)
         return _checked(shape, "sweep", name, course, bez, radius, length_, tolerances, strict, method, tube)
@@ -357,7 +357,7 @@ def sweep_piece(
             tangent = bez[0, 2] - bez[0, 0]
         profile = _occ.circle_profile(bez[0, 0], tangent, radius)
     except CadError as exc:
-        raise SweepError(name, "wire", str(exc)) from exc
+        raise YarnSolidError(name, "wire", str(exc)) from exc
     shape, failed = _occ.pipe_solid(spine, profile)
     return _checked(shape, failed or "sweep", name, course, bez, radius, length_, tolerances, strict, method, None)
 
@@ -370,20 +370,20 @@ def _solid_task(args: tuple[str, int, FloatArray, float, float, Tolerances, bool
     # then runs in parallel with the rest of the course's work.
     (tube,) = tubes([bez], radius, tolerances.tube_surface * radius)
     shape = _tube_solid(name, tube, radius, tolerances)
-    return _checked(shape, "sweep", name, course, bez, radius, length, tolerances, strict, SweepMethod.NURBS, tube)
+    return _checked(shape, "sweep", name, course, bez, radius, length, tolerances, strict, SolidMethod.NURBS, tube)
 
 
-def sweep_yarn(
+def make_yarn_solid(
     path: YarnPath,
     radius: float,
     *,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     check_curvature: bool = True,
     strict: bool = False,
-    method: SweepMethod = SweepMethod.NURBS,
+    method: SolidMethod = SolidMethod.NURBS,
 ) -> YarnSolid:
-    """Build and check the solid of one course (:func:`sweep_piece` of its whole centreline)."""
-    return sweep_piece(
+    """Build and check the solid of one course (:func:`make_piece_solid` of its whole centreline)."""
+    return make_piece_solid(
         path.bezier,
         radius,
         path.name,
@@ -396,7 +396,7 @@ def sweep_yarn(
     )
 
 
-def sweep_fabric(
+def make_yarn_solids(
     paths: Sequence[YarnPath],
     radius: float,
     *,
@@ -424,7 +424,7 @@ def sweep_fabric(
     executor : Executor, optional
         Where the per-course tasks may run (default: this process).
     progress : callable, optional
-        ``progress("sweep", done, total)``.
+        ``progress("solids", done, total)``.
     strict : bool
         Also run ``BOPAlgo_ArgumentAnalyzer`` on every solid.
     check_curvature : bool
@@ -437,7 +437,7 @@ def sweep_fabric(
 
     Raises
     ------
-    SweepError
+    YarnSolidError
         For the first course that fails, naming the stage.
     """
     beziers = [np.asarray(p.bezier, dtype=float) for p in paths]
@@ -445,7 +445,7 @@ def sweep_fabric(
         _check_input(bez, radius, p.name, check_curvature)
     n = len(paths)
     if progress is not None:
-        progress("sweep", 0, n)
+        progress("solids", 0, n)
     tasks = [
         (p.name, p.course, bez, float(radius), p.length, tolerances, strict)
         for p, bez in zip(paths, beziers, strict=True)
@@ -456,5 +456,5 @@ def sweep_fabric(
         _solid_task,
         tasks,
         seconds=stitches * COSTS[Stage.SOLIDS].seconds,
-        on_result=None if progress is None else (lambda k, total: progress("sweep", k, total)),
+        on_result=None if progress is None else (lambda k, total: progress("solids", k, total)),
     )

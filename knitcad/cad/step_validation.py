@@ -25,7 +25,7 @@ from ..geometry.centreline import course_name
 from ..geometry.periodic import PeriodicBox, Periods
 from ..params import DEFAULT_TOLERANCES, Tolerances
 from . import _occ
-from .export import read_step
+from .files import read_step
 from .pairs import PairRecord, judge_pair
 from .periodic import FACE_MATCH, OPPOSITE, cut_faces, face_partners
 

@@ -155,7 +155,7 @@ def _course(o: _Entities, name: str, tube: Tube, rgb: RGB, context: int, origin:
     return product
 
 
-def write_step(fh: TextIO, names: Sequence[str], tubes: Sequence[Tube], colours: Sequence[RGB]) -> None:
+def write_step_text(fh: TextIO, names: Sequence[str], tubes: Sequence[Tube], colours: Sequence[RGB]) -> None:
     """Stream a STEP AP214 file of one named, coloured solid per tube to ``fh``.
 
     Parameters

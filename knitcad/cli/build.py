@@ -12,20 +12,20 @@ from ..io.formats import DEFAULT_FORMATS, FORMAT_STAGES, FORMAT_WRITERS, FORMATS
 from ..sizing import Stage
 from .common import (
     build_from,
-    check_size,
     check_workers,
     executor_from,
     failed_report,
     gap_summary,
     params_from,
     pattern_from,
+    refuse_oversize,
 )
 from .progress import ProgressPrinter
 from .staging import StagedOutput, keep_failure
 
 if TYPE_CHECKING:
     from ..api import FabricModel
-    from .parser import SharedOptions
+    from .options import SharedOptions
 
 DEFAULT_OUT = "knitcad-out"
 
@@ -105,7 +105,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         stages += (Stage.SOLIDS,)
     stages += () if args.no_check else (Stage.INTERFERENCE,)
     stages += tuple(FORMAT_STAGES[f] for f in formats if f in FORMAT_STAGES)
-    check_size(args, pattern, stages)
+    refuse_oversize(args, pattern, stages)
     progress = ProgressPrinter(err, quiet=quiet)
     t_start = time.perf_counter()
     with executor_from(args) as pool, StagedOutput(args.out) as staged:
@@ -113,7 +113,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         try:
             model = build_from(args, pattern, params, progress, pool)
             needs_solids = not args.no_check or any(f in FORMAT_STAGES for f in formats)
-            solids = model.solids if needs_solids else None  # progress 'sweep' k/n
+            solids = model.solids if needs_solids else None  # progress 'solids' k/n
             interference = None
             if not args.no_check:
                 interference = model.interference(strict=args.strict_cad)
@@ -126,7 +126,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                 writer(model, staged.path(name))
                 names.append(name)
                 progress("export", k + 1, n_export)
-            model.render_preview(staged.path("preview.png"))
+            model.write_preview(staged.path("preview.png"))
             names.append("preview.png")
             names.append("report.json")
             model.timings["total"] = time.perf_counter() - t_start

@@ -10,7 +10,7 @@ from .common import check_workers, executor_from, fmt, params_from, table
 from .progress import ProgressPrinter
 
 if TYPE_CHECKING:
-    from .parser import SharedOptions
+    from .options import SharedOptions
 
 
 def register(sub: Any, shared: SharedOptions) -> None:

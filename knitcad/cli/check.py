@@ -14,7 +14,7 @@ from .common import fmt, params_from, pattern_from, short_failures, table
 from .progress import ProgressPrinter
 
 if TYPE_CHECKING:
-    from .parser import SharedOptions
+    from .options import SharedOptions
 
 
 def register(sub: Any, shared: SharedOptions) -> None:

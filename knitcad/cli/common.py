@@ -101,7 +101,7 @@ def check_workers(args: argparse.Namespace) -> None:
         )
 
 
-def check_size(args: argparse.Namespace, pattern: Pattern, stages: tuple[Stage, ...]) -> None:
+def refuse_oversize(args: argparse.Namespace, pattern: Pattern, stages: tuple[Stage, ...]) -> None:
     """Refuse a run the size estimate says is too large, unless ``--force-size``."""
     periodic = bool(getattr(args, "periodic", False))
     est = sizing.estimate(pattern.n_cols * pattern.n_rows, stages, periodic=periodic)

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import KnitcadError, ParameterError, UsageError
 from ..sizing import Stage
-from .common import build_from, check_size, check_workers, executor_from, failed_report, params_from, pattern_from
+from .common import build_from, check_workers, executor_from, failed_report, params_from, pattern_from, refuse_oversize
 from .progress import ProgressPrinter
 from .staging import StagedOutput, keep_failure
 
@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from ..api import FabricModel
     from ..fea.abaqus import Material, TransverselyIsotropic
     from ..fea.pipeline import MeshRun
-    from .parser import SharedOptions
+    from .options import SharedOptions
 
 
 def register(sub: Any, shared: SharedOptions) -> None:
@@ -273,7 +273,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     stages = (Stage.RELAX, Stage.CENTRELINE_CHECKS) + (
         (Stage.SOLIDS, Stage.STEP, Stage.MESH) if args.elements == "tet" else ()
     )
-    check_size(args, pattern, stages)
+    refuse_oversize(args, pattern, stages)
     progress = ProgressPrinter(err, quiet=quiet)
     t_start = time.perf_counter()
     from ..fea.pipeline import SolveStopped

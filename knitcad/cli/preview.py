@@ -9,11 +9,11 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import UsageError
 from ..sizing import Stage
-from .common import build_from, check_size, check_workers, executor_from, gap_summary, params_from, pattern_from
+from .common import build_from, check_workers, executor_from, gap_summary, params_from, pattern_from, refuse_oversize
 from .progress import ProgressPrinter
 
 if TYPE_CHECKING:
-    from .parser import SharedOptions
+    from .options import SharedOptions
 
 
 def register(sub: Any, shared: SharedOptions) -> None:
@@ -44,12 +44,12 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if not os.access(parent, os.W_OK | os.X_OK):
         raise UsageError(f"cannot write {target}: directory {parent} is not writable")
     check_workers(args)
-    check_size(args, pattern, (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.PREVIEW))
+    refuse_oversize(args, pattern, (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.PREVIEW))
     progress = ProgressPrinter(err, quiet=quiet)
     with executor_from(args) as pool:
         fabric = build_from(args, pattern, params, progress, pool)
         progress("preview", 0, 1)
-        fabric.render_preview(target)
+        fabric.write_preview(target)
         progress("preview", 1, 1)
     if not quiet:
         print(f"knitcad preview: pattern {pattern.to_string()}: wrote {target}", file=out)

@@ -10,7 +10,6 @@ from typing import TextIO
 STAGE_LABELS = {
     "cells": "cells",
     "relax": "relax",
-    "sweep": "solids",
     "certificate": "interference: centrelines",
     "booleans": "interference: booleans",
     "export": "export",

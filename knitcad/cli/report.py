@@ -9,7 +9,7 @@ from ..io.report import read_report
 from .common import fmt, gap_summary, table
 
 if TYPE_CHECKING:
-    from .parser import SharedOptions
+    from .options import SharedOptions
 
 
 def register(sub: Any, shared: SharedOptions) -> None:

@@ -7,12 +7,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import StudyError
+from ..sizing import format_duration
 from .common import PROG, check_workers
 from .progress import ProgressPrinter
 
 if TYPE_CHECKING:
     from ..studies.driver import SweepProgress
-    from .parser import SharedOptions
+    from .options import SharedOptions
 
 
 def register(sub: Any, shared: SharedOptions) -> None:
@@ -34,14 +35,6 @@ def register(sub: Any, shared: SharedOptions) -> None:
     s.add_argument("--out", "-o", required=True, metavar="DIR", help="the study folder (created if missing)")
     s.add_argument("--rerun", action="store_true", help="run every case again, even those complete in DIR")
     s.set_defaults(func=run)
-
-
-def _duration(seconds: float) -> str:
-    if seconds < 90:
-        return f"{seconds:.0f} s"
-    if seconds < 5400:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.1f} h"
 
 
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
@@ -66,7 +59,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         note = [f"{p.failed} failed"] if p.failed else []
         note += [f"{p.skipped} already done"] if p.skipped else []
         note += [f"{p.running} running"] if p.running else []
-        note += [f"ETA {_duration(p.eta)}"] if p.eta is not None and p.finished < p.total else []
+        note += [f"ETA {format_duration(p.eta)}"] if p.eta is not None and p.finished < p.total else []
         printer("cases", p.finished, p.total, note=", ".join(note))
 
     try:

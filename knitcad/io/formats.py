@@ -21,10 +21,10 @@ __all__ = ["DEFAULT_FORMATS", "FORMATS", "FORMAT_STAGES", "FORMAT_WRITERS", "SOL
 
 #: Format name -> (file written, writer). The one table of output formats.
 FORMAT_WRITERS: dict[str, tuple[str, Callable[[FabricModel, Path], Any]]] = {
-    "step": ("fabric.step", lambda model, path: model.export_step(path)),
-    "iges": ("fabric.iges", lambda model, path: model.export_iges(path)),
+    "step": ("fabric.step", lambda model, path: model.write_step(path)),
+    "iges": ("fabric.iges", lambda model, path: model.write_iges(path)),
     "json": ("yarns.json", lambda model, path: model.write_yarns_json(path)),
-    "glb": ("fabric.glb", lambda model, path: model.export_glb(path)),
+    "glb": ("fabric.glb", lambda model, path: model.write_glb(path)),
 }
 #: Every format, in the order the files are written.
 FORMATS = tuple(FORMAT_WRITERS)

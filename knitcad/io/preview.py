@@ -43,7 +43,7 @@ __all__ = [
     "demo_paths",
     "oblique_rotation",
     "preview_title",
-    "render_preview",
+    "write_preview",
     "tube_mesh",
 ]
 
@@ -306,7 +306,7 @@ def _build_figure(
     return fig
 
 
-def render_preview(
+def write_preview(
     paths: Sequence[YarnPath],
     radius: float,
     pattern_rows: Sequence[str] | str,
@@ -339,7 +339,7 @@ def render_preview(
     """
     paths = list(paths)
     if not paths:
-        raise UsageError("render_preview: no yarn paths to draw")
+        raise UsageError("write_preview: no yarn paths to draw")
     rows = _parse_rows(pattern_rows)
     fig = _build_figure(paths, radius, rows, title, float(dpi), int(max_quads), int(sides))
     _save_atomic(fig, Path(out_path))

@@ -217,7 +217,7 @@ def _write_outputs(
         writer(model, folder.path(filename))
     if outputs.preview:
         track("preview", 0, 1)
-        model.render_preview(folder.path("preview.png"))
+        model.write_preview(folder.path("preview.png"))
     if outputs.mesh is None:
         return None
     options = outputs.mesh_options

@@ -120,9 +120,9 @@ class SweepOutcome:
 
 def _worker_version() -> str:
     """Return the version of knitcad in a worker (run there by ``client.run``)."""
-    import knitcad
+    from .._version import __version__ as worker_version
 
-    return knitcad.__version__
+    return worker_version
 
 
 def _check_workers(client: Any) -> None:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from knitcad.cad import YarnSolid, export_iges, export_step, sweep_fabric
+from knitcad.cad import YarnSolid, make_yarn_solids, write_iges, write_step
 from knitcad.params import FabricParams
 
 pytestmark = pytest.mark.slow
@@ -31,9 +31,9 @@ CLIENT_TIMEOUT = 120  # seconds; the gmsh run takes a few seconds here
 def files(synth, tmp_path_factory: pytest.TempPathFactory) -> tuple[list[YarnSolid], Path, Path]:
     # Two stitches of 8 segments each per course: small enough to mesh fast.
     a, b = synth.crossing_courses(2 * R + 0.005, n_stitches=2, seg_per_stitch=8)
-    solids = sweep_fabric([a, b], R)
+    solids = make_yarn_solids([a, b], R)
     d = tmp_path_factory.mktemp("clients")
-    return solids, export_step(solids, d / "fabric.step"), export_iges(solids, d / "fabric.igs")
+    return solids, write_step(solids, d / "fabric.step"), write_iges(solids, d / "fabric.igs")
 
 
 GMSH_SCRIPT = textwrap.dedent(

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import knitcad
-from knitcad.cad import GLB_SCALE, _occ, export_glb, read_step
+from knitcad.cad import GLB_SCALE, _occ, read_step, write_glb
 from knitcad.cad.gltf import GlbExport
 from knitcad.errors import CadError
 from knitcad.io.palette import course_colour, linear_rgb
@@ -23,8 +23,8 @@ def paper(tmp_path_factory) -> tuple[knitcad.FabricModel, Path, Path]:
     """The paper's fabric, its STEP file and its glb file (default tessellation)."""
     out = tmp_path_factory.mktemp("glb")
     fabric = knitcad.build("paper")
-    step = fabric.export_step(out / "fabric.step")
-    glb = fabric.export_glb(out / "fabric.glb")
+    step = fabric.write_step(out / "fabric.step")
+    glb = fabric.write_glb(out / "fabric.glb")
     return fabric, step, glb
 
 
@@ -121,8 +121,8 @@ def test_finer_deflection_gets_closer(paper, tmp_path) -> None:
     fabric, _, _ = paper
     solids = fabric.solids[:1]
     d = _deflection(fabric)
-    coarse = export_glb(solids, tmp_path / "coarse.glb", deflection=d)
-    fine = export_glb(solids, tmp_path / "fine.glb", deflection=d / 2)
+    coarse = write_glb(solids, tmp_path / "coarse.glb", deflection=d)
+    fine = write_glb(solids, tmp_path / "fine.glb", deflection=d / 2)
     assert isinstance(fine, GlbExport)
     assert fine.triangles > 1.5 * coarse.triangles
     assert abs(fine.meshes[0].volume_deviation) < 0.75 * abs(coarse.meshes[0].volume_deviation)
@@ -132,7 +132,7 @@ def test_bad_deflection_writes_nothing(paper, tmp_path) -> None:
     fabric, _, _ = paper
     for bad in (0.0, -1.0, float("nan")):
         with pytest.raises(CadError, match="chordal deflection"):
-            export_glb(fabric.solids, tmp_path / "x.glb", deflection=bad)
+            write_glb(fabric.solids, tmp_path / "x.glb", deflection=bad)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -146,7 +146,7 @@ def test_failed_write_leaves_the_old_file(paper, tmp_path, monkeypatch) -> None:
 
     monkeypatch.setattr(trimesh.Scene, "export", broken)
     with pytest.raises(CadError, match="disk on fire"):
-        export_glb(fabric.solids[:1], target, deflection=_deflection(fabric))
+        write_glb(fabric.solids[:1], target, deflection=_deflection(fabric))
     assert target.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["fabric.glb"]
 
@@ -198,9 +198,9 @@ def test_courses_tessellated_in_worker_processes(paper, tmp_path) -> None:
     fabric, _, _ = paper
     solids = fabric.solids[:2]
     d = _deflection(fabric)
-    here = export_glb(solids, tmp_path / "here.glb", deflection=d)
+    here = write_glb(solids, tmp_path / "here.glb", deflection=d)
     with parallel.ProcessPool(2) as pool:
-        there = export_glb(solids, tmp_path / "there.glb", deflection=d, executor=pool, seconds=1e9)
+        there = write_glb(solids, tmp_path / "there.glb", deflection=d, executor=pool, seconds=1e9)
         assert pool.started
     assert there.meshes == here.meshes
     assert (tmp_path / "there.glb").read_bytes() == (tmp_path / "here.glb").read_bytes()

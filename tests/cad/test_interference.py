@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from knitcad import parallel
-from knitcad.cad import Proof, _occ, check_interference, interference, sweep_fabric
+from knitcad.cad import Proof, _occ, check_interference, interference, make_yarn_solids
 from knitcad.cad.interference import window_range
 from knitcad.errors import CadError, InterferenceError
 from knitcad.params import FabricParams, Tolerances
@@ -21,7 +21,7 @@ SURFACE = TOL.tube_surface * R
 
 
 def _check(paths, **kw):
-    solids = sweep_fabric(paths, R)
+    solids = make_yarn_solids(paths, R)
     return check_interference(solids, paths, **kw)
 
 
@@ -148,7 +148,7 @@ def test_booleans_in_worker_processes(synth, monkeypatch: pytest.MonkeyPatch) ->
     c = YarnPath("course_02", 2, c.control_points + shift, c.stitch_breaks)
     d = YarnPath("course_03", 3, d.control_points + shift, d.stitch_breaks)
     paths = [a, b, c, d]
-    solids = sweep_fabric(paths, R)
+    solids = make_yarn_solids(paths, R)
     inline = check_interference(solids, paths)
     with parallel.ProcessPool(2) as pool:
         pooled = check_interference(solids, paths, executor=pool)
@@ -175,7 +175,7 @@ def test_local_solids_reach_past_the_near_point(synth) -> None:
 
 def test_mismatched_inputs_are_rejected(synth) -> None:
     a, b = synth.crossing_courses(2 * R + CONTACT_GAP)
-    solids = sweep_fabric([a, b], R)
+    solids = make_yarn_solids([a, b], R)
     with pytest.raises(CadError, match="2 solids for 1 centrelines"):
         check_interference(solids, [a])
 
@@ -189,7 +189,7 @@ def test_a_knitted_fabric_pushed_into_itself_fails(overlap: float) -> None:
 
     fabric = knitcad.build("jersey:2x2")
     paths = list(fabric.centrelines)
-    ok = check_interference(sweep_fabric(paths, R), paths)
+    ok = check_interference(make_yarn_solids(paths, R), paths)
     assert ok.passed and ok.booleans == 0
     p = min((q for q in ok.pairs if {q.a[:9], q.b[:9]} == {"course_00", "course_01"}), key=lambda q: q.centreline_gap)
     from knitcad.solve.thickness import certify
@@ -200,7 +200,7 @@ def test_a_knitted_fabric_pushed_into_itself_fails(overlap: float) -> None:
     push = -(p.centreline_gap + overlap * R) * normal
     moved = YarnPath(paths[1].name, 1, paths[1].control_points + push, paths[1].stitch_breaks)
     bad = [paths[0], moved, *paths[2:]]
-    rep = check_interference(sweep_fabric(bad, R), bad)
+    rep = check_interference(make_yarn_solids(bad, R), bad)
     assert not rep.passed
     worst = min(rep.pairs, key=lambda q: q.centreline_gap)
     assert worst.centreline_gap == pytest.approx(-overlap * R, abs=1e-6)

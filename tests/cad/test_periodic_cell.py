@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import knitcad
-from knitcad.cad import StepWriter, _occ, export_step, read_iges, read_step, validate_step_file
+from knitcad.cad import StepWriter, _occ, read_iges, read_step, validate_step_file, write_step
 from knitcad.cad.periodic import FACE_MATCH
 from knitcad.cli import main
 from knitcad.geometry.periodic import Periods
@@ -83,12 +83,12 @@ def test_tiled_3x3_is_free_of_overlaps_and_contacts_touch(model) -> None:
 
 def test_files_carry_one_named_solid_per_piece(model, tmp_path) -> None:
     names = [s.name for s in model.solids]
-    step = model.export_step(tmp_path / "cell.step")
+    step = model.write_step(tmp_path / "cell.step")
     got = read_step(step)
     assert [n for n, _ in got] == names
     for (_, shape), s in zip(got, model.solids):
         assert _occ.volume(shape, 1e-6) == pytest.approx(s.volume, rel=1e-6)
-    assert len(read_iges(model.export_iges(tmp_path / "cell.iges"))) == len(names)
+    assert len(read_iges(model.write_iges(tmp_path / "cell.iges"))) == len(names)
     doc = json.loads(model.write_yarns_json(tmp_path / "yarns.json").read_text())
     assert doc["format_version"] == 2
     assert doc["periodic"]["periods"] == {"x": model.yarns.periods.x, "y": model.yarns.periods.y}
@@ -106,7 +106,7 @@ def _periods(model, wale_spacing: float | None = None) -> Periods:
 
 def test_a_written_cell_passes_the_file_check_of_a_cell(model, tmp_path, capsys) -> None:
     """``knitcad check --periodic``: from the file alone, the box, every cut face paired, no overlaps."""
-    step = model.export_step(tmp_path / "cell.step")
+    step = model.write_step(tmp_path / "cell.step")
     capsys.readouterr()
     assert main(["check", str(step), "--pattern", model.pattern.to_string(), "--periodic", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
@@ -126,11 +126,11 @@ def test_the_file_check_of_a_cell_names_what_is_wrong(model, tmp_path) -> None:
     """A piece moved 0.01 mm, or the wrong wale spacing given: the check fails and says which."""
     solids = list(model.solids)
     moved = dataclasses.replace(solids[0], shape=_occ.translated(solids[0].shape, np.array([0.0, 0.0, 0.01])))
-    step = export_step([moved, *solids[1:]], tmp_path / "moved.step", writer=StepWriter.OCCT)
+    step = write_step([moved, *solids[1:]], tmp_path / "moved.step", writer=StepWriter.OCCT)
     rep = validate_step_file(step, model.pattern.n_rows, radius=R, periods=_periods(model))
     assert not rep.passed and rep.pairs_skipped
     assert any(f.startswith(f"{solids[0].name}: its cut face on") and "0 partners" in f for f in rep.failures)
-    good = model.export_step(tmp_path / "cell.step")
+    good = model.write_step(tmp_path / "cell.step")
     wrong = validate_step_file(good, model.pattern.n_rows, radius=R, periods=_periods(model, 21.0))
     assert not wrong.passed and "--wale-spacing" in wrong.failures[0]
     assert main(["check", str(good), "-p", model.pattern.to_string(), "--periodic", "-W", "21", "-q"]) == 1

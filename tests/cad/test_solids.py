@@ -9,7 +9,16 @@ import numpy as np
 import pytest
 
 from knitcad import parallel
-from knitcad.cad import SweepError, SweepMethod, YarnSolid, _brep, _occ, sweep_fabric, sweep_piece, sweep_yarn
+from knitcad.cad import (
+    SolidMethod,
+    YarnSolid,
+    YarnSolidError,
+    _brep,
+    _occ,
+    make_piece_solid,
+    make_yarn_solid,
+    make_yarn_solids,
+)
 from knitcad.cad.solids import CHECK_EPS
 from knitcad.params import FabricParams, Tolerances
 
@@ -19,7 +28,7 @@ TOL = Tolerances()
 
 @pytest.fixture(scope="module")
 def wavy_solid(synth) -> YarnSolid:
-    return sweep_yarn(synth.wavy_course(), R)
+    return make_yarn_solid(synth.wavy_course(), R)
 
 
 def test_wavy_course_is_valid_closed_and_capped(synth, wavy_solid: YarnSolid) -> None:
@@ -69,7 +78,7 @@ def test_sweep_piece_matches_stitch_lengths(synth) -> None:
     path = synth.wavy_course()
     lengths = path.stitch_lengths()
     for i in (0, path.n_stitches - 1):
-        piece = sweep_piece(path.stitch_bezier(i), R, f"{path.name}/stitch_{i:02d}", path.course)
+        piece = make_piece_solid(path.stitch_bezier(i), R, f"{path.name}/stitch_{i:02d}", path.course)
         # bezier_length uses the same Gauss rule as CatmullRom.segment_lengths.
         assert piece.centreline_length == pytest.approx(lengths[i], rel=1e-10)
         assert abs(piece.volume_error) <= 2 * TOL.tube_surface + 1e-5
@@ -79,14 +88,14 @@ def test_sweep_piece_matches_stitch_lengths(synth) -> None:
 def test_sweep_fabric_progress_and_order(synth) -> None:
     paths = [synth.wavy_course("course_00", 0), synth.wavy_course("course_01", 1)]
     calls: list[tuple[str, int, int]] = []
-    solids = sweep_fabric(paths, R, progress=lambda s, k, n: calls.append((s, k, n)))
+    solids = make_yarn_solids(paths, R, progress=lambda s, k, n: calls.append((s, k, n)))
     assert [s.name for s in solids] == ["course_00", "course_01"]
-    assert calls == [("sweep", 0, 2), ("sweep", 1, 2), ("sweep", 2, 2)]
+    assert calls == [("solids", 0, 2), ("solids", 1, 2), ("solids", 2, 2)]
 
 
 def test_bend_tighter_than_radius_is_rejected_before_the_kernel(synth) -> None:
-    with pytest.raises(SweepError) as info:
-        sweep_yarn(synth.hairpin(), R)
+    with pytest.raises(YarnSolidError) as info:
+        make_yarn_solid(synth.hairpin(), R)
     assert info.value.course == "course_07"
     assert info.value.stage == "wire"
     assert "course_07" in str(info.value)
@@ -95,8 +104,8 @@ def test_bend_tighter_than_radius_is_rejected_before_the_kernel(synth) -> None:
 def test_bend_tighter_than_radius_is_caught_by_the_solid_checks(synth) -> None:
     # With the numpy curvature pre-check off the solid is built; its checks
     # must still refuse the folded tube (here the area identity, off by 13 %).
-    with pytest.raises(SweepError) as info:
-        sweep_yarn(synth.hairpin(), R, check_curvature=False)
+    with pytest.raises(YarnSolidError) as info:
+        make_yarn_solid(synth.hairpin(), R, check_curvature=False)
     assert info.value.course == "course_07"
     assert info.value.stage in {"sweep", "solid", "validity", "free-edges", "volume", "area"}
 
@@ -104,25 +113,25 @@ def test_bend_tighter_than_radius_is_caught_by_the_solid_checks(synth) -> None:
 def test_strict_runs_the_argument_analyzer(synth, wavy_solid: YarnSolid) -> None:
     # strict: BOPAlgo_ArgumentAnalyzer on the solid too; a sound tube passes
     # it. (On the folded hairpin it names the fold, but takes 100 s.)
-    s = sweep_yarn(synth.wavy_course(), R, strict=True)
+    s = make_yarn_solid(synth.wavy_course(), R, strict=True)
     assert s.volume == wavy_solid.volume
 
 
 def test_bad_input_raises_sweep_error(synth) -> None:
     bez = synth.wavy_course().bezier
-    with pytest.raises(SweepError) as info:
-        sweep_piece(bez, -1.0, "course_03")
+    with pytest.raises(YarnSolidError) as info:
+        make_piece_solid(bez, -1.0, "course_03")
     assert info.value.stage == "wire" and info.value.course == "course_03"
-    with pytest.raises(SweepError):
-        sweep_piece(bez[:, :3], R, "course_03")
+    with pytest.raises(YarnSolidError):
+        make_piece_solid(bez[:, :3], R, "course_03")
 
 
 def test_wrong_expected_length_is_caught_by_the_volume_check(synth) -> None:
     # The volume identity is what catches a sweep that "succeeds" wrongly;
     # a 1 % error in L must trip the 0.2 % tolerance.
     path = synth.wavy_course()
-    with pytest.raises(SweepError) as info:
-        sweep_piece(path.bezier, R, "course_00", length=1.01 * path.length)
+    with pytest.raises(YarnSolidError) as info:
+        make_piece_solid(path.bezier, R, "course_00", length=1.01 * path.length)
     assert info.value.stage == "volume"
 
 
@@ -146,7 +155,7 @@ def test_sweep_fabric_in_worker_processes(synth, wavy_solid: YarnSolid, monkeypa
     monkeypatch.setattr(parallel, "MIN_PARALLEL_SECONDS", 0.0)
     paths = [synth.wavy_course("course_00", 0), synth.wavy_course("course_01", 1)]
     with parallel.ProcessPool(2) as pool:
-        solids = sweep_fabric(paths, R, executor=pool)
+        solids = make_yarn_solids(paths, R, executor=pool)
         assert pool.started
     assert [s.name for s in solids] == ["course_00", "course_01"]
     for s in solids:
@@ -157,19 +166,19 @@ def test_sweep_fabric_in_worker_processes(synth, wavy_solid: YarnSolid, monkeypa
 
 def test_small_jobs_stay_in_process(synth) -> None:
     with parallel.ProcessPool(2) as pool:
-        sweep_fabric([synth.wavy_course()], R, executor=pool)
+        make_yarn_solids([synth.wavy_course()], R, executor=pool)
         assert not pool.started
 
 
-@pytest.mark.parametrize("method", list(SweepMethod))
-def test_both_sweep_methods_give_the_same_tube(synth, method: SweepMethod) -> None:
+@pytest.mark.parametrize("method", list(SolidMethod))
+def test_both_sweep_methods_give_the_same_tube(synth, method: SolidMethod) -> None:
     # The cubic NURBS tube (rotation-minimizing frame) and OpenCascade's
     # corrected-Frenet pipe are two constructions of one exact tube. With the
     # NURBS surface held to 1e-6 R both are within ~1e-6 of pi R^2 L here, so
     # their volumes must agree to 4e-6 (CHECK_EPS integration included).
     fine = Tolerances(tube_surface=1e-6)
-    reference = sweep_yarn(synth.wavy_course(), R, tolerances=fine)
-    s = sweep_yarn(synth.wavy_course(), R, method=method, tolerances=fine)
+    reference = make_yarn_solid(synth.wavy_course(), R, tolerances=fine)
+    s = make_yarn_solid(synth.wavy_course(), R, method=method, tolerances=fine)
     assert _occ.is_valid(s.shape) and _occ.free_edge_count(s.shape) == 0
     assert s.volume == pytest.approx(reference.volume, rel=4e-6)
     assert abs(s.volume_error) < 4e-6
@@ -184,7 +193,7 @@ def test_both_sweep_methods_give_the_same_tube(synth, method: SweepMethod) -> No
             continue
         b = GeomConvert.SurfaceToBSplineSurface_s(surface)
         degrees.add((b.UDegree(), b.VDegree()))
-    if method is SweepMethod.NURBS:
+    if method is SolidMethod.NURBS:
         assert degrees == {(3, 3)}
     else:
         assert max(max(d) for d in degrees) > 3

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from knitcad.cad import StepReadError, export_step, sweep_fabric, validate_step_file
+from knitcad.cad import StepReadError, make_yarn_solids, validate_step_file, write_step
 from knitcad.params import FabricParams
 
 R = FabricParams().yarn_radius
@@ -12,7 +12,7 @@ R = FabricParams().yarn_radius
 
 def _step(synth, tmp_path, distance: float, name: str = "f.step"):
     a, b = synth.crossing_courses(distance)
-    return export_step(sweep_fabric([a, b], R), tmp_path / name)
+    return write_step(make_yarn_solids([a, b], R), tmp_path / name)
 
 
 def test_touching_solids_pass(synth, tmp_path) -> None:

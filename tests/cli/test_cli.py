@@ -441,7 +441,7 @@ class _FakeFabric:
         Path(path).write_text("x")
         return Path(path)
 
-    export_step = export_iges = write_yarns_json = render_preview = _touch
+    write_step = write_iges = write_yarns_json = write_preview = _touch
 
     def report(self, sections=None):
         return {"pattern": "kp", "courses": [], "contacts": [{"gap": 0.005}], "interference": {"passed": self._passed}}
@@ -570,7 +570,7 @@ def test_progress_plain_lines():
     p("cells", 0, 1)
     p("cells", 1, 1)
     for k in range(5):
-        p("sweep", k, 4)
+        p("solids", k, 4)
     for k in range(101):
         p("booleans", k, 100)
     lines = s.getvalue().splitlines()
@@ -586,12 +586,12 @@ def test_progress_tty_bar_and_quiet():
     s = io.StringIO()
     p = ProgressPrinter(s, tty=True)
     for k in range(5):
-        p("sweep", k, 4)
+        p("solids", k, 4)
     text = s.getvalue()
     assert text.count("\r") == 5 and text.endswith("\n") and text.count("\n") == 1
     q = io.StringIO()
     pq = ProgressPrinter(q, quiet=True, tty=True)
-    pq("sweep", 0, 4)
+    pq("solids", 0, 4)
     pq.message("x")
     assert q.getvalue() == ""
 

@@ -227,11 +227,11 @@ def test_a_periodic_cell_is_sized_by_its_dearer_stages(tmp_path, capsys, error_l
 
 
 def test_check_fails_a_step_file_whose_solids_overlap(synth, tmp_path, capsys, error_line) -> None:
-    from knitcad.cad import export_step, sweep_fabric
+    from knitcad.cad import make_yarn_solids, write_step
 
     R = FabricParams().yarn_radius
     a, b = synth.crossing_courses(2 * R - 0.002 * R)
-    step = export_step(sweep_fabric([a, b], R), tmp_path / "bad.step")
+    step = write_step(make_yarn_solids([a, b], R), tmp_path / "bad.step")
     assert main(["check", str(step), "--pattern", "k;k", "--quiet"]) == 1
     line = error_line(capsys.readouterr().err)
     assert "course_00 x course_01: common volume" in line and "deep" in line

@@ -20,8 +20,8 @@ from knitcad.io.preview import (
     course_colour,
     demo_paths,
     oblique_rotation,
-    render_preview,
     tube_mesh,
+    write_preview,
 )
 from knitcad.params import FabricParams
 
@@ -68,7 +68,7 @@ def straight(course: int, start, end, n: int = 8) -> YarnPath:
 @pytest.fixture(scope="module")
 def demo_png(tmp_path_factory) -> tuple[Path, None]:
     out = tmp_path_factory.mktemp("preview") / "preview.png"
-    render_preview(demo_paths(PATTERN, params=FabricParams(yarn_radius=R)), R, PATTERN.split(";"), out, title="demo")
+    write_preview(demo_paths(PATTERN, params=FabricParams(yarn_radius=R)), R, PATTERN.split(";"), out, title="demo")
     return out, None
 
 
@@ -125,7 +125,7 @@ def test_face_view_front_tube_occludes_back_tube(tmp_path, front):
         straight(1, (0.0, -20.0, z[1]), (0.0, 20.0, z[1])),  # along Y
     ]
     out = tmp_path / "cross.png"
-    render_preview(paths, R, ["k", "k"], out)
+    write_preview(paths, R, ["k", "k"], out)
     img = rgb(out)
     labels = classify(img[:, : img.shape[1] // 3], 2)
     ys, xs = np.nonzero(labels >= 0)
@@ -191,7 +191,7 @@ def test_failed_save_leaves_no_file(tmp_path, monkeypatch):
     out_dir.mkdir()
     out = out_dir / "preview.png"
     with pytest.raises(RuntimeError, match="disk on fire"):
-        render_preview(demo_paths("k;k"), R, ["k", "k"], out)
+        write_preview(demo_paths("k;k"), R, ["k", "k"], out)
     assert not out.exists()
     assert list(out_dir.iterdir()) == []
 
@@ -205,7 +205,7 @@ def test_failed_save_keeps_the_previous_file(tmp_path, monkeypatch):
 
     monkeypatch.setattr(Figure, "savefig", broken_savefig)
     with pytest.raises(UsageError, match="cannot write preview"):
-        render_preview(demo_paths("k"), R, ["k"], out)
+        write_preview(demo_paths("k"), R, ["k"], out)
     assert out.read_bytes() == b"old preview"
     assert [p.name for p in tmp_path.iterdir()] == ["preview.png"]
 
@@ -213,15 +213,15 @@ def test_failed_save_keeps_the_previous_file(tmp_path, monkeypatch):
 def test_missing_directory_is_a_usage_error(tmp_path):
     out = tmp_path / "no" / "such" / "dir" / "preview.png"
     with pytest.raises(UsageError, match="cannot write preview"):
-        render_preview(demo_paths("k"), R, ["k"], out)
+        write_preview(demo_paths("k"), R, ["k"], out)
     assert not (tmp_path / "no").exists()
 
 
 def test_bad_input_is_rejected(tmp_path):
     with pytest.raises(PatternError):
-        render_preview(demo_paths("k"), R, ["kx"], tmp_path / "a.png")
+        write_preview(demo_paths("k"), R, ["kx"], tmp_path / "a.png")
     with pytest.raises(UsageError):
-        render_preview([], R, ["k"], tmp_path / "b.png")
+        write_preview([], R, ["k"], tmp_path / "b.png")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -235,7 +235,7 @@ def test_course_colours_cycle():
 
 def test_demo_script_runs_without_a_display(tmp_path):
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
-    env["MPLBACKEND"] = "TkAgg"  # render_preview must not depend on the default backend
+    env["MPLBACKEND"] = "TkAgg"  # write_preview must not depend on the default backend
     env["PYTHONPATH"] = str(REPO)
     out = tmp_path / "demo.png"
     code = (

@@ -1,7 +1,7 @@
 """STEP (AP214, named and coloured) and IGES (solids mode) export, and reading them back.
 
 Both files carry the solids the interference check examined
-(:func:`~knitcad.cad.solids.sweep_fabric`), and both go through the package's
+(:func:`~knitcad.cad.solids.make_yarn_solids`), and both go through the package's
 one atomic writer (:func:`knitcad.io.atomic.atomic_write`): a reader never sees
 a half-written file and a failed export leaves no file behind.
 
@@ -12,7 +12,7 @@ course (:mod:`knitcad.io.palette`, the preview's colours). By default
 B-reps but each distinct pole written once (a third of the size, and no
 model held in memory); :attr:`StepWriter.OCCT` writes the solids through
 ``STEPCAFControl_Writer`` with name and colour modes on (needed for solids
-that carry no tube, such as :attr:`~knitcad.cad.solids.SweepMethod.PIPE_SHELL`
+that carry no tube, such as :attr:`~knitcad.cad.solids.SolidMethod.PIPE_SHELL`
 sweeps).
 
 IGES: ``write.iges.brep.mode = 1`` writes each course as an MSBO solid
@@ -56,13 +56,13 @@ from ..io.atomic import atomic_write
 from ..io.palette import RGB, course_colours
 from . import _occ
 from .solids import YarnSolid
-from .step_writer import write_step
+from .step_writer import write_step_text
 
 __all__ = [
     "StepWriter",
     "to_assembly",
-    "export_step",
-    "export_iges",
+    "write_step",
+    "write_iges",
     "read_step",
     "read_iges",
     "iges_entity_counts",
@@ -80,7 +80,7 @@ class StepWriter(Enum):
 def to_assembly(solids: Sequence[YarnSolid], name: str = "knitcad_fabric") -> cadquery.Assembly:
     """A ``cadquery.Assembly`` with one named, coloured part per course.
 
-    Same names and colours as :func:`export_step`.
+    Same names and colours as :func:`write_step`.
     """
     import cadquery as cq
 
@@ -120,7 +120,7 @@ def check_solids(solids: Sequence[YarnSolid]) -> None:
         raise CadError(f"duplicate solid names: {', '.join(dup)}")
 
 
-def export_step(
+def write_step(
     solids: Sequence[YarnSolid],
     path: str | os.PathLike[str],
     colors: Sequence[RGB] | None = None,
@@ -161,17 +161,17 @@ def export_step(
     if StepWriter(writer) is StepWriter.DIRECT:
         tubes = [s.tube for s in solids]
         if any(t is None for t in tubes):
-            raise CadError("the direct STEP writer needs the solids' tubes (SweepMethod.NURBS); use StepWriter.OCCT")
+            raise CadError("the direct STEP writer needs the solids' tubes (SolidMethod.NURBS); use StepWriter.OCCT")
 
         def write_direct(tmp: str) -> None:
             with open(tmp, "w", encoding="ascii", newline="\n") as fh:
-                write_step(fh, [s.name for s in solids], tubes, cols)  # type: ignore[arg-type]
+                write_step_text(fh, [s.name for s in solids], tubes, cols)  # type: ignore[arg-type]
 
         return write_file(path, ".step", write_direct)
-    return _export_step_occt(solids, path, cols)
+    return _write_step_occt(solids, path, cols)
 
 
-def _export_step_occt(solids: Sequence[YarnSolid], path: str | os.PathLike[str], cols: Sequence[RGB]) -> Path:
+def _write_step_occt(solids: Sequence[YarnSolid], path: str | os.PathLike[str], cols: Sequence[RGB]) -> Path:
     doc = _xcaf_document()
     shape_tool = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
     XCAFDoc_ShapeTool.SetAutoNaming_s(False)
@@ -207,7 +207,7 @@ def _export_step_occt(solids: Sequence[YarnSolid], path: str | os.PathLike[str],
     return write_file(path, ".step", write)
 
 
-def export_iges(solids: Sequence[YarnSolid], path: str | os.PathLike[str]) -> Path:
+def write_iges(solids: Sequence[YarnSolid], path: str | os.PathLike[str]) -> Path:
     """Write the solids to an IGES 5.3 file in solids (MSBO) mode, millimetres.
 
     The solids are written as given: for the cubic NURBS solids every 126

@@ -10,13 +10,13 @@ from knitcad.cad import (
     StepWriter,
     YarnSolid,
     _occ,
-    export_iges,
-    export_step,
     iges_entity_counts,
     iges_spline_degrees,
+    make_yarn_solids,
     read_iges,
     read_step,
-    sweep_fabric,
+    write_iges,
+    write_step,
 )
 from knitcad.cad.solids import CHECK_EPS
 from knitcad.errors import CadError
@@ -31,12 +31,12 @@ TOL = Tolerances()
 @pytest.fixture(scope="module")
 def solids(synth) -> list[YarnSolid]:
     a, b = synth.crossing_courses(2 * R + 0.005)
-    return sweep_fabric([a, b], R)
+    return make_yarn_solids([a, b], R)
 
 
 @pytest.mark.parametrize("writer", list(StepWriter))
 def test_step_round_trip(solids: list[YarnSolid], tmp_path: Path, writer: StepWriter) -> None:
-    out = export_step(solids, tmp_path / "fabric.step", writer=writer)
+    out = write_step(solids, tmp_path / "fabric.step", writer=writer)
     assert out == tmp_path / "fabric.step"
     text = out.read_text(errors="replace")
     assert text.startswith("ISO-10303-21")
@@ -60,23 +60,23 @@ def test_step_round_trip(solids: list[YarnSolid], tmp_path: Path, writer: StepWr
 
 def test_direct_step_is_the_smaller_file(solids: list[YarnSolid], tmp_path: Path) -> None:
     # The same B-reps; each distinct pole written once, 7 decimals.
-    direct = export_step(solids, tmp_path / "direct.step").stat().st_size
-    occt = export_step(solids, tmp_path / "occt.step", writer=StepWriter.OCCT).stat().st_size
+    direct = write_step(solids, tmp_path / "direct.step").stat().st_size
+    occt = write_step(solids, tmp_path / "occt.step", writer=StepWriter.OCCT).stat().st_size
     assert direct < 0.75 * occt
 
 
 def test_direct_step_needs_tubes(synth, tmp_path: Path) -> None:
-    from knitcad.cad import SweepMethod, sweep_yarn
+    from knitcad.cad import SolidMethod, make_yarn_solid
 
-    pipe = sweep_yarn(synth.wavy_course(), R, method=SweepMethod.PIPE_SHELL)
+    pipe = make_yarn_solid(synth.wavy_course(), R, method=SolidMethod.PIPE_SHELL)
     with pytest.raises(CadError, match="StepWriter.OCCT"):
-        export_step([pipe], tmp_path / "p.step")
-    assert read_step(export_step([pipe], tmp_path / "p.step", writer=StepWriter.OCCT))
+        write_step([pipe], tmp_path / "p.step")
+    assert read_step(write_step([pipe], tmp_path / "p.step", writer=StepWriter.OCCT))
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.step"]
 
 
 def test_iges_round_trip(solids: list[YarnSolid], tmp_path: Path) -> None:
-    out = export_iges(solids, tmp_path / "fabric.igs")
+    out = write_iges(solids, tmp_path / "fabric.igs")
     counts = iges_entity_counts(out)
     assert counts.get(186) == len(solids)  # one MSBO solid per course
     assert counts.get(514) == len(solids)  # one closed shell each
@@ -98,20 +98,20 @@ def test_iges_round_trip(solids: list[YarnSolid], tmp_path: Path) -> None:
 def test_colours_and_overwrite(solids: list[YarnSolid], tmp_path: Path) -> None:
     target = tmp_path / "x.step"
     target.write_text("old")
-    export_step(solids, target, colors=[(1.0, 0.0, 0.0), (0.0, 0.0, 1.0)])
+    write_step(solids, target, colors=[(1.0, 0.0, 0.0), (0.0, 0.0, 1.0)])
     assert target.read_text(errors="replace").startswith("ISO-10303-21")
     with pytest.raises(CadError, match="colours"):
-        export_step(solids, tmp_path / "y.step", colors=[(1.0, 0.0, 0.0)])
+        write_step(solids, tmp_path / "y.step", colors=[(1.0, 0.0, 0.0)])
     assert not (tmp_path / "y.step").exists()
 
 
 def test_failed_write_leaves_no_file(solids: list[YarnSolid], tmp_path: Path) -> None:
     with pytest.raises(CadError, match="does not exist"):
-        export_step(solids, tmp_path / "missing" / "f.step")
+        write_step(solids, tmp_path / "missing" / "f.step")
     with pytest.raises(CadError, match="duplicate"):
-        export_iges([solids[0], solids[0]], tmp_path / "f.igs")
+        write_iges([solids[0], solids[0]], tmp_path / "f.igs")
     with pytest.raises(CadError, match="no solids"):
-        export_step([], tmp_path / "f.step")
+        write_step([], tmp_path / "f.step")
     assert list(tmp_path.iterdir()) == []
 
 
