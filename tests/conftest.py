@@ -134,3 +134,11 @@ def synth() -> SimpleNamespace:
         helix_course=helix_course,
         wobbly_helix=wobbly_helix,
     )
+
+
+@pytest.fixture(scope="session")
+def initial_unit_cells():
+    """The eight unit cells as initialized (not optimized), at the paper's parameters."""
+    from knitcad.knit.assembly import initial_unit_cells as initial
+
+    return initial(FabricParams())

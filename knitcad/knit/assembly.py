@@ -58,7 +58,7 @@ class UnitCellSet:
             raise ValueError(f"a UnitCellSet needs 8 cells, got {len(self.nodes)}")
 
 
-def initial_cells(params: FabricParams) -> UnitCellSet:
+def initial_unit_cells(params: FabricParams) -> UnitCellSet:
     """The un-optimized cells, straight from the coefficient tables."""
     nodes = []
     for ctx in ALL_CONTEXTS:

@@ -6,10 +6,10 @@ import json
 
 import numpy as np
 import pytest
+from cases import assemble_spec
 
 from knitcad.geometry.spline import CatmullRom, bernstein
 from knitcad.io.yarns_json import YARNS_FORMAT_VERSION, write_yarns_json
-from knitcad.knit.assembly import UnitCellSet, assemble, initial_cells
 from knitcad.knit.pattern import resolve_pattern
 from knitcad.params import FabricParams
 
@@ -18,19 +18,9 @@ PARAMS = FabricParams()
 SPECS = ["jersey:5x4", "rib1x1:6x4", "garter:4x6", "seed:5x5", "paper"]
 
 
-@pytest.fixture(scope="module")
-def cells() -> UnitCellSet:
-    return initial_cells(PARAMS)
-
-
-def build(spec: str, cells: UnitCellSet):
-    pat = resolve_pattern(spec)
-    return pat, assemble(pat, cells)
-
-
 @pytest.mark.parametrize("spec", SPECS)
-def test_yarns_json_round_trip(spec, cells, tmp_path):
-    pat, fab = build(spec, cells)
+def test_yarns_json_round_trip(spec, initial_unit_cells, tmp_path):
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     out = write_yarns_json(tmp_path / "yarns.json", fab)
     assert out == tmp_path / "yarns.json"
     # Atomic write: only the target is left behind.
@@ -58,10 +48,10 @@ def test_yarns_json_round_trip(spec, cells, tmp_path):
         np.testing.assert_allclose(pts, c.spline.evaluate(u), rtol=0, atol=EXACT)
 
 
-def test_yarns_json_failed_write_leaves_old_file_and_no_temp(cells, tmp_path, monkeypatch):
+def test_yarns_json_failed_write_leaves_old_file_and_no_temp(initial_unit_cells, tmp_path, monkeypatch):
     """Atomic: a write that fails half-way leaves the previous file intact
     and no temporary file behind."""
-    _, fab = build("paper", cells)
+    _, fab = assemble_spec("paper", initial_unit_cells)
     target = tmp_path / "yarns.json"
     write_yarns_json(target, fab)
     before = target.read_bytes()

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from cases import assemble_spec
 
 from knitcad.geometry.curveset import CurvePiece, CurveSet
 from knitcad.knit.assembly import (
@@ -29,9 +30,8 @@ from knitcad.knit.assembly import (
     SINKER,
     UnitCellSet,
     assemble,
-    initial_cells,
 )
-from knitcad.knit.pattern import Pattern, Stitch, resolve_pattern
+from knitcad.knit.pattern import Pattern, Stitch
 from knitcad.knit.unit_cells import ALL_CONTEXTS, UnitCellNodes, placement, unit_cell_map
 from knitcad.params import FabricParams
 from knitcad.solve.proximity import xy_crossings
@@ -44,16 +44,6 @@ K, P = Stitch.KNIT, Stitch.PURL
 
 SPECS = ["jersey:5x4", "rib1x1:6x4", "garter:4x6", "seed:5x5", "paper"]
 MIXED_ROW_SPECS = ["rib1x1:6x4", "seed:5x5", "paper"]
-
-
-@pytest.fixture(scope="module")
-def cells() -> UnitCellSet:
-    return initial_cells(PARAMS)
-
-
-def build(spec: str, cells: UnitCellSet):
-    pat = resolve_pattern(spec)
-    return pat, assemble(pat, cells)
 
 
 def curveset(polys) -> tuple[CurveSet, np.ndarray]:
@@ -78,8 +68,8 @@ def node(i: int, kind: int) -> int:
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_one_yarn_per_row(spec, cells):
-    pat, fab = build(spec, cells)
+def test_one_yarn_per_row(spec, initial_unit_cells):
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     assert len(fab.courses) == pat.n_rows
     n = pat.n_cols
     for j, c in enumerate(fab.courses):
@@ -101,8 +91,8 @@ def test_one_yarn_per_row(spec, cells):
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_courses_are_c1_at_every_joint(spec, cells):
-    pat, fab = build(spec, cells)
+def test_courses_are_c1_at_every_joint(spec, initial_unit_cells):
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     for c in fab.courses:
         bez = c.bezier
         # Positions: the end of segment k is the start of segment k + 1.
@@ -122,11 +112,11 @@ def test_courses_are_c1_at_every_joint(spec, cells):
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_apex_and_sinker_tangents(spec, cells):
+def test_apex_and_sinker_tangents(spec, initial_unit_cells):
     """The apex is the top of the head: tangent exactly along +X. The sinker
     is the bottom of the arch: tangent has no Y component and runs +X. The
     yarn leaves both fabric edges along X."""
-    pat, fab = build(spec, cells)
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     n = pat.n_cols
     for c in fab.courses:
         sp_ = c.spline
@@ -148,8 +138,8 @@ def test_apex_and_sinker_tangents(spec, cells):
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_apex_and_sinker_positions(spec, cells):
-    pat, fab = build(spec, cells)
+def test_apex_and_sinker_positions(spec, initial_unit_cells):
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     n = pat.n_cols
     apex_y = []
     for j, c in enumerate(fab.courses):
@@ -170,9 +160,9 @@ def test_apex_and_sinker_positions(spec, cells):
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_mirror_symmetry_about_each_column_centre(spec, cells):
+def test_mirror_symmetry_about_each_column_centre(spec, initial_unit_cells):
     """Right half of every stitch is the left half mirrored in x = (i + 1/2) W."""
-    pat, fab = build(spec, cells)
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     for c in fab.courses:
         cp = c.control_points
         for i in range(pat.n_cols):
@@ -194,11 +184,11 @@ def row_signature(pat: Pattern, j: int):
     return tuple((placement(pat, i, j), placement(pat, i, j + 1)) for i in range(pat.n_cols))
 
 
-def test_jersey_all_rows_are_copies(cells):
+def test_jersey_all_rows_are_copies(initial_unit_cells):
     """Jersey: the edge rules make every neighbour SAME at the bottom (no
     row below), at the top (virtual row = copy) and at the left edge, so
     every course -- bottom and top included -- is course 0 shifted by jC."""
-    pat, fab = build("jersey:5x4", cells)
+    pat, fab = assemble_spec("jersey:5x4", initial_unit_cells)
     sigs = {row_signature(pat, j) for j in range(pat.n_rows)}
     assert len(sigs) == 1
     base = fab.courses[0].control_points
@@ -209,7 +199,7 @@ def test_jersey_all_rows_are_copies(cells):
 def perturbed_cells(seed: int = 7) -> UnitCellSet:
     """A UnitCellSet whose eight cells all differ (each context moved randomly by
     up to ~R off its x0), with links and locks intact: unlike the initial
-    cells, where several contexts happen to share their assembled nodes, a
+    initial_unit_cells, where several contexts happen to share their assembled nodes, a
     row built from different cells cannot come out equal by accident."""
     rng = np.random.default_rng(seed)
     nodes = []
@@ -246,12 +236,12 @@ COPY_PAIRS = {
 
 @pytest.mark.parametrize("which", ["initial", "perturbed"])
 @pytest.mark.parametrize("spec", list(COPY_PAIRS))
-def test_rows_with_equal_placements_are_shifted_copies(spec, which, cells):
+def test_rows_with_equal_placements_are_shifted_copies(spec, which, initial_unit_cells):
     """Rows j, j' whose leg cells (rows j, j') and head cells (rows j + 1,
     j' + 1) have the same placements are exact copies shifted by (j' - j) C.
     With distinct cells (perturbed), rows with different signatures are not."""
-    cs = cells if which == "initial" else perturbed_cells()
-    pat, fab = build(spec, cs)
+    cs = initial_unit_cells if which == "initial" else perturbed_cells()
+    pat, fab = assemble_spec(spec, cs)
     sig = [row_signature(pat, j) for j in range(pat.n_rows)]
     pairs = 0
     for j in range(pat.n_rows):
@@ -268,13 +258,13 @@ def test_rows_with_equal_placements_are_shifted_copies(spec, which, cells):
 
 
 @pytest.mark.parametrize("spec", ["garter:4x6", "seed:5x5"])
-def test_interior_rows_of_the_same_kind_are_copies(spec, cells):
-    """On the initial cells, rows two apart in garter and seed are copies
+def test_interior_rows_of_the_same_kind_are_copies(spec, initial_unit_cells):
+    """On the initial initial_unit_cells, rows two apart in garter and seed are copies
     shifted by 2C whenever neither is an edge row by its *legs* (row 0, the
     top row): the initial head nodes h2..A do not depend on the context, so
-    here even row n - 2 (whose heads come from the top row's cells) copies
+    here even row n - 2 (whose heads come from the top row's initial_unit_cells) copies
     row n - 4. After optimization only the pairs of the rule above must be."""
-    pat, fab = build(spec, cells)
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     for j in range(1, pat.n_rows - 3):
         a = fab.courses[j].control_points
         b = fab.courses[j + 2].control_points
@@ -286,20 +276,20 @@ def test_interior_rows_of_the_same_kind_are_copies(spec, cells):
 # ---------------------------------------------------------------------------
 
 
-def test_jersey_and_reverse_jersey_are_z_mirrors(cells):
-    _, knit = build("jersey:5x4", cells)
-    _, purl = build("reverse-jersey:5x4", cells)
+def test_jersey_and_reverse_jersey_are_z_mirrors(initial_unit_cells):
+    _, knit = assemble_spec("jersey:5x4", initial_unit_cells)
+    _, purl = assemble_spec("reverse-jersey:5x4", initial_unit_cells)
     for a, b in zip(knit.courses, purl.courses):
         np.testing.assert_allclose(b.control_points, a.control_points * [1.0, 1.0, -1.0], rtol=0, atol=EXACT)
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_swapping_knit_and_purl_mirrors_any_pattern(spec, cells):
+def test_swapping_knit_and_purl_mirrors_any_pattern(spec, initial_unit_cells):
     """Every relation (same / different) is invariant under swapping k and p,
     so the swapped pattern is the Z-mirror of the original, cell for cell."""
-    pat, fab = build(spec, cells)
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     swapped = Pattern(tuple(tuple(P if s is K else K for s in row) for row in pat.rows))
-    fab2 = assemble(swapped, cells)
+    fab2 = assemble(swapped, initial_unit_cells)
     for a, b in zip(fab.courses, fab2.courses):
         np.testing.assert_allclose(b.control_points, a.control_points * [1.0, 1.0, -1.0], rtol=0, atol=EXACT)
 
@@ -345,8 +335,8 @@ def interlocked(cs, nodes, upper, lower, pat, j, columns) -> bool:
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_adjacent_courses_interlock(spec, cells):
-    pat, fab = build(spec, cells)
+def test_adjacent_courses_interlock(spec, initial_unit_cells):
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     cs, nodes = curveset(fab.polygons)
     interior = range(1, pat.n_cols - 1)
     for j in range(1, pat.n_rows):
@@ -355,10 +345,10 @@ def test_adjacent_courses_interlock(spec, cells):
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_adjacent_courses_interlock_in_edge_columns_too(spec, cells):
+def test_adjacent_courses_interlock_in_edge_columns_too(spec, initial_unit_cells):
     """Not required by the docs (edges are a modelling choice), but with the
     edge rules used the edge columns interlock like the interior ones."""
-    pat, fab = build(spec, cells)
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     cs, nodes = curveset(fab.polygons)
     edges = sorted({0, pat.n_cols - 1})
     for j in range(1, pat.n_rows):
@@ -367,11 +357,11 @@ def test_adjacent_courses_interlock_in_edge_columns_too(spec, cells):
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_interlock_crossings_belong_to_the_column_stitches(spec, cells):
+def test_interlock_crossings_belong_to_the_column_stitches(spec, initial_unit_cells):
     """Each column's four crossings are between stitch i of course j and
     stitch i of course j - 1 (parameters in segments 16 i .. 16 (i + 1)),
     and come in mirror pairs about the column centre."""
-    pat, fab = build(spec, cells)
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     cs, nodes = curveset(fab.polygons)
     for j in range(1, pat.n_rows):
         crossings = xy_crossings(cs, nodes, j, j - 1)
@@ -387,9 +377,9 @@ def test_interlock_crossings_belong_to_the_column_stitches(spec, cells):
             np.testing.assert_allclose(xs + xs[::-1], 2 * (i + 0.5) * W, atol=0.05)
 
 
-def test_interlock_check_rejects_stacked_courses(cells):
+def test_interlock_check_rejects_stacked_courses(initial_unit_cells):
     """Negative controls: the check must fail for courses that are not linked."""
-    pat, fab = build("jersey:5x4", cells)
+    pat, fab = assemble_spec("jersey:5x4", initial_unit_cells)
     polys = list(fab.polygons)
     j = 2
     upper, lower = polys[j], polys[j - 1]
@@ -422,8 +412,8 @@ def test_interlock_check_rejects_stacked_courses(cells):
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_sinker_crosses_midplane_iff_neighbours_differ(spec, cells):
-    pat, fab = build(spec, cells)
+def test_sinker_crosses_midplane_iff_neighbours_differ(spec, initial_unit_cells):
+    pat, fab = assemble_spec(spec, initial_unit_cells)
     crossings = 0
     for j, c in enumerate(fab.courses):
         cp = c.control_points
@@ -451,13 +441,13 @@ def test_sinker_crosses_midplane_iff_neighbours_differ(spec, cells):
 
 
 @pytest.mark.parametrize("spec", SPECS)
-def test_cell_links_match_assembled_neighbours(spec, cells):
-    """With the initial cells, every exterior link of a cell lands on the
+def test_cell_links_match_assembled_neighbours(spec, initial_unit_cells):
+    """With the initial initial_unit_cells, every exterior link of a cell lands on the
     node that the assembly actually puts next to it, so the tangent a cell
     was shaped with is the tangent the fabric has: leg 0 = the mirrored left
     neighbour's l2', leg 6 = the head h2 above, head 0 = the l4 of the course
     below, head 1 = that course's neck l5, head 6 = the mirrored h4'."""
-    pat, fab = build(spec, cells)
+    pat, fab = assemble_spec(spec, initial_unit_cells)
 
     def world(pts, pl, i, j):
         out = np.array(pts, dtype=float)
@@ -469,7 +459,7 @@ def test_cell_links_match_assembled_neighbours(spec, cells):
     for j in range(pat.n_rows + 1):
         for i in range(pat.n_cols):
             pl = placement(pat, i, j)
-            cn: UnitCellNodes = cells.nodes[pl.context.index]
+            cn: UnitCellNodes = initial_unit_cells.nodes[pl.context.index]
             if j < pat.n_rows:  # legs of course j
                 cp = fab.courses[j].control_points
                 leg = world(cn.leg, pl, i, j)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from knitcad.geometry.spline import CatmullRom
-from knitcad.knit.assembly import assemble, initial_cells, tiling
+from knitcad.knit.assembly import assemble, initial_unit_cells, tiling
 from knitcad.knit.pattern import Stitch, parse_pattern, resolve_pattern
 from knitcad.knit.unit_cells import Relation, iter_placements, placement
 from knitcad.params import FabricParams
@@ -65,7 +65,7 @@ def test_one_stitch_is_its_own_neighbour() -> None:
 def test_assembled_courses_are_periodic(spec: str) -> None:
     """Positions and tangents at x and x + n W agree to 1e-12 mm (exact up to the one addition)."""
     pat = parse_pattern(spec)
-    fab = assemble(pat, initial_cells(PARAMS), periodic=True)
+    fab = assemble(pat, initial_unit_cells(PARAMS), periodic=True)
     px = pat.n_cols * PARAMS.wale_spacing
     assert fab.periods is not None and fab.periods.x == px and fab.periods.y == pat.n_rows * PARAMS.course_spacing
     for c in fab.courses:
@@ -80,7 +80,7 @@ def test_assembled_courses_are_periodic(spec: str) -> None:
 
 def test_free_edge_assembly_is_unchanged_by_default() -> None:
     pat = resolve_pattern("paper")
-    cells = initial_cells(PARAMS)
+    cells = initial_unit_cells(PARAMS)
     assert assemble(pat, cells).periods is None
     # The interior stitches of a fabric and of a periodic cell use the same cells.
     free, per = assemble(pat, cells), assemble(pat, cells, periodic=True)
@@ -89,7 +89,7 @@ def test_free_edge_assembly_is_unchanged_by_default() -> None:
 
 def test_tiling_repeats_the_period() -> None:
     pat = parse_pattern("kp;pk")
-    fab = assemble(pat, initial_cells(PARAMS), periodic=True)
+    fab = assemble(pat, initial_unit_cells(PARAMS), periodic=True)
     tiled = tiling(fab, 3)
     assert len(tiled.courses) == 6 and tiled.pattern.shape == (6, 6)
     px, py = fab.periods.x, fab.periods.y  # type: ignore[union-attr]

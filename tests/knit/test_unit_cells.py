@@ -1,6 +1,6 @@
 """Structural facts about the unit cells (knitcad.knit.unit_cells) and their context rules.
 
-Everything here is on the UN-OPTIMIZED cells (``initial_cells(FabricParams())``
+Everything here is on the UN-OPTIMIZED cells (``initial_unit_cells(FabricParams())``
 and ``unit_cell_map(...).x0``), so every identity is an exact consequence of the
 coefficient tables, the links and the locks.
 
@@ -20,7 +20,7 @@ import itertools
 import numpy as np
 import pytest
 
-from knitcad.knit.assembly import assemble, initial_cells
+from knitcad.knit.assembly import assemble, initial_unit_cells
 from knitcad.knit.pattern import Pattern, Stitch, resolve_pattern
 from knitcad.knit.unit_cells import (
     ALL_CONTEXTS,
@@ -289,7 +289,7 @@ def test_cell_map_locks_hold_for_random_x(ctx):
 
 @pytest.mark.parametrize("ctx", ALL_CONTEXTS, ids=CONTEXT_IDS)
 def test_initial_cells_are_the_x0_nodes(ctx):
-    cells = initial_cells(PARAMS)
+    cells = initial_unit_cells(PARAMS)
     m = unit_cell_map(ctx, PARAMS)
     ref = m.nodes(m.x0)
     np.testing.assert_array_equal(cells.nodes[ctx.index].leg, ref.leg)
@@ -318,7 +318,7 @@ PEIRCE_CASES = {
 
 @pytest.mark.parametrize("params", list(PEIRCE_CASES.values()), ids=list(PEIRCE_CASES))
 def test_initial_loop_length_near_peirce(params):
-    fab = assemble(resolve_pattern("jersey:5x4"), initial_cells(params))
+    fab = assemble(resolve_pattern("jersey:5x4"), initial_unit_cells(params))
     lengths = fab.courses[1].stitch_lengths()
     loop = lengths[2]  # interior stitch (i = 2, j = 1)
     peirce = params.peirce_loop_length

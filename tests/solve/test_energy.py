@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import check_grad
 
-from knitcad.knit.assembly import assemble, initial_cells
+from knitcad.knit.assembly import assemble, initial_unit_cells
 from knitcad.knit.pattern import resolve_pattern
 from knitcad.knit.unit_cells import ALL_CONTEXTS, unit_cell_map
 from knitcad.params import FabricParams
@@ -57,7 +57,7 @@ def test_cell_gradients(term, index):
 
 @pytest.mark.parametrize("term", ["contact", "penetration", "bending", "length"])
 def test_fabric_gradients(term):
-    fabric = assemble(resolve_pattern("kp;pk"), initial_cells(PARAMS))
+    fabric = assemble(resolve_pattern("kp;pk"), initial_unit_cells(PARAMS))
     prob = fabric_problem(fabric)
     w = TERMS[term]
     args = (prob.curveset, prob.contacts, PARAMS.yarn_radius, PARAMS.contact_distance, PARAMS.course_spacing, w)

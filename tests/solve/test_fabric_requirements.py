@@ -11,21 +11,15 @@ from __future__ import annotations
 import independent
 import numpy as np
 import pytest
+from cases import PARAM_SETS
 
 import knitcad
 from knitcad.io.yarns_json import write_yarns_json
-from knitcad.params import DEFAULT_TOLERANCES, FabricParams
+from knitcad.params import DEFAULT_TOLERANCES
 from knitcad.solve.centreline_checks import half_stitch_lengths
 
 pytestmark = pytest.mark.slow
 
-BASE = FabricParams()
-PARAM_SETS = {
-    "default": BASE,
-    "R+25%": BASE.scaled(yarn_radius=BASE.yarn_radius * 1.25),
-    "C+25%": BASE.scaled(course_spacing=BASE.course_spacing * 1.25),
-    "W-25%": BASE.scaled(wale_spacing=BASE.wale_spacing * 0.75),
-}
 # The paper's 4 x 4 holds all eight cells; the single-cell patterns are kept
 # small (every interior stitch of them is the same cell) to keep CI short.
 PATTERNS = ["paper", "jersey:3x3", "rib1x1:4x3", "garter:3x4", "seed:3x3"]

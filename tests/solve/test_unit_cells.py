@@ -10,6 +10,7 @@ from __future__ import annotations
 import independent
 import numpy as np
 import pytest
+from cases import PARAM_SETS
 
 from knitcad.api import load_or_optimize_unit_cells
 from knitcad.errors import OptimizationError
@@ -19,13 +20,6 @@ from knitcad.solve.unit_cells import unit_cell_curveset
 
 pytestmark = pytest.mark.slow
 
-BASE = FabricParams()
-PARAM_SETS = {
-    "default": BASE,
-    "R+25%": BASE.scaled(yarn_radius=BASE.yarn_radius * 1.25),
-    "C+25%": BASE.scaled(course_spacing=BASE.course_spacing * 1.25),
-    "W-25%": BASE.scaled(wale_spacing=BASE.wale_spacing * 0.75),
-}
 TOL = DEFAULT_TOLERANCES
 
 
