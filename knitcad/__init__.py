@@ -24,6 +24,8 @@ _PUBLIC = {
     "FabricModel": "knitcad.api",
     "UnitCellLibrary": "knitcad.api",
     "load_or_optimize_unit_cells": "knitcad.api",
+    "BuildOutputs": "knitcad.api",
+    "write_build_outputs": "knitcad.api",
     "FabricParams": "knitcad.params",
     "Tolerances": "knitcad.params",
     "DEFAULT_TOLERANCES": "knitcad.params",
@@ -50,6 +52,7 @@ _PUBLIC = {
 
 __all__ = [
     "DEFAULT_TOLERANCES",
+    "BuildOutputs",
     "CadError",
     "UnitCellLibrary",
     "FabricModel",
@@ -71,6 +74,7 @@ __all__ = [
     "__version__",
     "build",
     "load_or_optimize_unit_cells",
+    "write_build_outputs",
     "parse_pattern",
     "preset",
     "read_pattern_file",

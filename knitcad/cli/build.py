@@ -6,10 +6,8 @@ import argparse
 import time
 from typing import TYPE_CHECKING, Any, TextIO
 
+from ..api.formats import DEFAULT_FORMATS, FORMAT_NAMES, parse_formats
 from ..errors import KnitcadError, UsageError
-from ..io.atomic import write_json
-from ..io.formats import DEFAULT_FORMATS, FORMAT_STAGES, FORMAT_WRITERS, FORMATS
-from ..sizing import Stage
 from .common import (
     build_from,
     check_workers,
@@ -57,7 +55,7 @@ def register(sub: Any, shared: SharedOptions) -> None:
         "--formats",
         default=",".join(DEFAULT_FORMATS),
         metavar="LIST",
-        help=f"comma-separated subset of {','.join(FORMATS)} (default: {','.join(DEFAULT_FORMATS)}); glb is "
+        help=f"comma-separated subset of {','.join(FORMAT_NAMES)} (default: {','.join(DEFAULT_FORMATS)}); glb is "
         "binary glTF for 3D viewers (one closed mesh per course, metres); report.json and preview.png are "
         "always written",
     )
@@ -69,9 +67,9 @@ def register(sub: Any, shared: SharedOptions) -> None:
     b.add_argument(
         "--periodic",
         action="store_true",
-        help="build a periodic unit cell: PATTERN is one repeat of a fabric that tiles the plane "
-        "(periods n W and m C); the solids are the pieces of yarn in the cell box, and the "
-        "interference check runs on the cell tiled 3 x 3",
+        help="build a periodic cell: PATTERN is one repeat of a fabric that tiles the plane "
+        "(periods n W and m C); the solids are the pieces of yarn in the periodic cell's box, and the "
+        "interference check runs on the periodic cell tiled 3 x 3",
     )
     b.add_argument(
         "--strict-cad",
@@ -82,72 +80,40 @@ def register(sub: Any, shared: SharedOptions) -> None:
     b.set_defaults(func=run)
 
 
-def parse_formats(text: str) -> list[str]:
-    """Return the formats of a ``--formats`` list, in canonical order, without duplicates."""
-    items = [t.strip().lower() for t in text.split(",") if t.strip()]
-    if not items:
-        raise UsageError(f"--formats is empty: give at least one of {','.join(FORMATS)}")
-    bad = [t for t in items if t not in FORMAT_WRITERS]
-    if bad:
-        raise UsageError(f"unknown format(s) {', '.join(bad)} in --formats; choose from {','.join(FORMATS)}")
-    return [f for f in FORMATS if f in items]
-
-
 def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Run ``knitcad build``; return the exit code."""
+    from ..api.outputs import BuildOutputs, write_build_outputs
+
     quiet = getattr(args, "quiet", False)
-    formats = parse_formats(args.formats)
+    outputs = BuildOutputs(formats=parse_formats(args.formats), check=not args.no_check, strict_cad=args.strict_cad)
     params = params_from(args)
     pattern = pattern_from(args)
     check_workers(args)
-    stages: tuple[Stage, ...] = (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.PREVIEW)
-    if not args.no_check or any(f in FORMAT_STAGES for f in formats):
-        stages += (Stage.SOLIDS,)
-    stages += () if args.no_check else (Stage.INTERFERENCE,)
-    stages += tuple(FORMAT_STAGES[f] for f in formats if f in FORMAT_STAGES)
-    refuse_oversize(args, pattern, stages)
+    refuse_oversize(args, pattern, outputs.stages())
     progress = ProgressPrinter(err, quiet=quiet)
     t_start = time.perf_counter()
     with executor_from(args) as pool, StagedOutput(args.out) as staged:
         model: FabricModel | None = None
         try:
             model = build_from(args, pattern, params, progress, pool)
-            needs_solids = not args.no_check or any(f in FORMAT_STAGES for f in formats)
-            solids = model.solids if needs_solids else None  # progress 'solids' k/n
-            interference = None
-            if not args.no_check:
-                interference = model.interference(strict=args.strict_cad)
-                interference.raise_if_failed()
-            n_export = len(formats) + 1
-            progress("export", 0, n_export)
-            names = []
-            for k, f in enumerate(formats):
-                name, writer = FORMAT_WRITERS[f]
-                writer(model, staged.path(name))
-                names.append(name)
-                progress("export", k + 1, n_export)
-            model.write_preview(staged.path("preview.png"))
-            names.append("preview.png")
-            names.append("report.json")
-            model.timings["total"] = time.perf_counter() - t_start
-            report = model.report({"files": list(names)})
-            write_json(staged.path("report.json"), report)
-            progress("export", n_export, n_export)
-            written = staged.commit(names)
+            done = write_build_outputs(model, staged.folder, outputs, progress=progress, started=t_start)
+            written = staged.commit(list(done.files))
         except KnitcadError as exc:
             if isinstance(exc, UsageError):
                 raise
             keep_failure(staged, exc, failed_report(model, pattern, params, progress.stage, exc))
             raise
     if not quiet:
+        assert done.report is not None  # write_build_outputs wrote it
         print(
             f"knitcad build: pattern {pattern.to_string()} ({pattern.n_cols} x {pattern.n_rows}), "
             f"W {params.wale_spacing:g}, C {params.course_spacing:g}, R {params.yarn_radius:g}",
             file=out,
         )
-        built = f"{len(solids)} solids" if solids is not None else "no solids built"
-        print(f"  cells: {'from cache' if model.unit_cells.from_cache else 'optimized'}; {built}", file=out)
-        print("  " + gap_summary(report), file=out)
+        built = f"{done.n_solids} solids" if done.n_solids is not None else "no solids built"
+        print(f"  unit cells: {'from cache' if model.unit_cells.from_cache else 'optimized'}; {built}", file=out)
+        print("  " + gap_summary(done.report), file=out)
+        interference = done.interference
         if interference is None:
             print("  interference: not checked (--no-check)", file=out)
         else:

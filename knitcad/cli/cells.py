@@ -1,4 +1,4 @@
-"""``knitcad cells``: the eight optimized cells, one row each."""
+"""``knitcad cells``: the eight optimized unit cells, one row each."""
 
 from __future__ import annotations
 
@@ -19,11 +19,11 @@ def register(sub: Any, shared: SharedOptions) -> None:
         sub,
         "cells",
         [shared.params, shared.compute, shared.general],
-        help="optimize (or load) the eight cells and print their energies and gaps",
-        description="Optimize the eight cells for the parameters (or load them from the cache) "
-        "and print one row per cell.",
+        help="optimize (or load) the eight unit cells and print their energies and gaps",
+        description="Optimize the eight unit cells for the parameters (or load them from the cache) "
+        "and print one row per unit cell.",
     )
-    ce.add_argument("--json", action="store_true", help="print the cell summaries as JSON")
+    ce.add_argument("--json", action="store_true", help="print the unit cell summaries as JSON")
     ce.set_defaults(func=run)
 
 
@@ -69,7 +69,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             )
         )
     print(
-        f"cells for W {params.wale_spacing:g}, C {params.course_spacing:g}, R {params.yarn_radius:g}, "
+        f"unit cells for W {params.wale_spacing:g}, C {params.course_spacing:g}, R {params.yarn_radius:g}, "
         f"gap {params.contact_gap:g} ({'from cache' if lib.from_cache else 'optimized'}, {lib.seconds:.1f} s)",
         file=out,
     )

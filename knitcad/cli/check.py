@@ -1,4 +1,4 @@
-"""``knitcad check``: validate a STEP file, one valid closed solid per course (or a cell's pieces) and no overlaps."""
+"""``knitcad check``: validate a STEP file, one valid closed solid per course (or a periodic cell's pieces) and no overlaps."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def register(sub: Any, shared: SharedOptions) -> None:
         "--periodic",
         action="store_true",
         help="the file is a periodic cell (knitcad build --periodic): at least one piece per course, "
-        "spanning the periods n W x m C; each solid is also checked against the neighbouring cells' "
+        "spanning the periods n W x m C; each solid is also checked against the neighbouring periodic cells' "
         "solids (the file's, translated by the periods)",
     )
     c.add_argument("--json", action="store_true", help="print the result as JSON instead of a table")

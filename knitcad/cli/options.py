@@ -145,7 +145,7 @@ def compute_options() -> argparse.ArgumentParser:
     g.add_argument(
         "--no-cache",
         action="store_true",
-        help="optimize the cells again instead of using the cell cache ($KNITCAD_CACHE)",
+        help="optimize the unit cells again instead of using the unit-cell cache ($KNITCAD_CACHE)",
     )
     g.add_argument(
         "--workers",

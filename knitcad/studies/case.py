@@ -21,8 +21,8 @@ from typing import TYPE_CHECKING, Any
 
 from .._types import Progress
 from .._version import __version__
+from ..api.formats import FORMATS
 from ..io.atomic import write_json
-from ..io.formats import FORMAT_WRITERS
 from ..io.report import failure_report, failure_section
 from .folders import DONE, FAILED, MARKER_FORMAT, CaseFolder
 from .results import case_row
@@ -204,25 +204,20 @@ def _write_outputs(
     sections: dict[str, Any],
     track: Progress,
 ) -> dict[str, Any] | None:
-    """Run the stages ``outputs`` asks for and write their files; return the FEA columns (None: no solver)."""
-    if outputs.needs_solids:
-        track("solids", 0, 1)
-        _ = model.solids
-    if outputs.check:
-        track("interference", 0, 1)
-        model.interference(strict=outputs.strict_cad).raise_if_failed()
-    track("export", 0, 1)
-    for name in outputs.formats:
-        filename, writer = FORMAT_WRITERS[name]
-        writer(model, folder.path(filename))
-    if outputs.preview:
-        track("preview", 0, 1)
-        model.write_preview(folder.path("preview.png"))
+    """Run the stages ``outputs`` asks for and write their files; return the FEA columns (None: no solver).
+
+    The build's own files go through the one writer of a build's outputs
+    (:func:`knitcad.api.outputs.write_build_outputs`); the case writes its
+    report.json itself afterwards, with the mesh and any failure in it.
+    """
+    from ..api.outputs import write_build_outputs
+
+    write_build_outputs(model, folder.folder, outputs.build_outputs, progress=track, report=False)
     if outputs.mesh is None:
         return None
     options = outputs.mesh_options
     if "step" in outputs.formats and "step_path" in inspect.signature(model.mesh).parameters:
-        options["step_path"] = folder.path(FORMAT_WRITERS["step"][0])
+        options["step_path"] = folder.path(FORMATS["step"].filename)
     track("mesh", 0, 1)
     if outputs.run_ccx:
         track("calculix", 0, 1)

@@ -42,8 +42,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..api.formats import DEFAULT_FORMATS, FORMAT_NAMES
+from ..api.outputs import BuildOutputs
 from ..errors import ParameterError, PatternError, StudyError, UsageError
-from ..io.formats import FORMAT_STAGES, FORMATS, SOLID_FORMATS
 from ..knit.pattern import Pattern, read_pattern_file, resolve_pattern
 from ..params import FabricParams
 from ..sizing import SizeError, Stage, check_size, estimate
@@ -90,7 +91,7 @@ class Outputs:
     Attributes
     ----------
     formats : tuple of str
-        Files of :data:`knitcad.io.formats.FORMATS` (``step``, ``iges``, ``json``).
+        Files of :data:`knitcad.api.formats.FORMATS` (``step``, ``iges``, ``json``).
     check : bool
         Run the interference check (``knitcad build`` without ``--no-check``).
     strict_cad : bool
@@ -107,7 +108,7 @@ class Outputs:
         not change what a finished case holds).
     """
 
-    formats: tuple[str, ...] = FORMATS
+    formats: tuple[str, ...] = DEFAULT_FORMATS
     check: bool = True
     strict_cad: bool = False
     preview: bool = True
@@ -116,9 +117,20 @@ class Outputs:
     ccx_timeout: float = 600.0
 
     @property
+    def build_outputs(self) -> BuildOutputs:
+        """The build's own outputs, as ``knitcad build`` writes them (a mesh of the STEP solids needs the solids)."""
+        return BuildOutputs(
+            formats=self.formats,
+            check=self.check,
+            strict_cad=self.strict_cad,
+            preview=self.preview,
+            solids=self.mesh is not None,
+        )
+
+    @property
     def needs_solids(self) -> bool:
         """Whether a case builds the solids (check, STEP/IGES or a mesh)."""
-        return self.check or bool(SOLID_FORMATS.intersection(self.formats)) or self.mesh is not None
+        return self.build_outputs.needs_solids
 
     @property
     def mesh_options(self) -> dict[str, Any]:
@@ -127,13 +139,7 @@ class Outputs:
 
     def stages(self) -> tuple[Stage, ...]:
         """The stages a case runs, for the size estimate."""
-        stages: tuple[Stage, ...] = (Stage.RELAX, Stage.CENTRELINE_CHECKS)
-        stages += (Stage.PREVIEW,) if self.preview else ()
-        stages += (Stage.SOLIDS,) if self.needs_solids else ()
-        stages += (Stage.INTERFERENCE,) if self.check else ()
-        stages += tuple(FORMAT_STAGES[f] for f in self.formats if f in FORMAT_STAGES)
-        stages += (Stage.MESH,) if self.mesh is not None else ()
-        return stages
+        return self.build_outputs.stages() + ((Stage.MESH,) if self.mesh is not None else ())
 
     def as_dict(self) -> dict[str, Any]:
         """The outputs that make a case's results (part of its id), JSON-ready."""
@@ -338,14 +344,14 @@ def _outputs(chk: _Checker, table: Any) -> Outputs:
             chk.add(where, "formats", f"must be a list of format names, got {_show(raw)}")
         else:
             names = [s.strip().lower() for s in items if s.strip()]
-            bad = [s for s in names if s not in FORMATS]
+            bad = [s for s in names if s not in FORMAT_NAMES]
             if bad:
-                chk.add(where, "formats", f"unknown format(s) {', '.join(bad)}; choose from {', '.join(FORMATS)}")
+                chk.add(where, "formats", f"unknown format(s) {', '.join(bad)}; choose from {', '.join(FORMAT_NAMES)}")
             elif not names and not table.get("preview", True) and not table.get("mesh", False):
                 chk.add(
                     where, "formats", "is empty, and neither preview nor mesh is written: the cases would write nothing"
                 )
-            formats = tuple(f for f in FORMATS if f in names)
+            formats = tuple(f for f in FORMAT_NAMES if f in names)
     check = chk.flag(where, "check", table.get("check", d.check))
     strict_cad = chk.flag(where, "strict-cad", table.get("strict-cad", d.strict_cad))
     preview = chk.flag(where, "preview", table.get("preview", d.preview))

@@ -1,9 +1,10 @@
-"""The Python API: ``knitcad.build(pattern, params)`` and the :class:`FabricModel` it returns.
+"""The built fabric: :class:`FabricModel`, checked centrelines now, solids, files and meshes on demand.
 
-:func:`build` runs the pipeline eagerly up to checked centrelines -- parse,
-load or optimize the eight cells, assemble, relax, measure -- and the model
-runs the CAD and FEA stages on demand. The CAD and FEA packages are imported
-inside the methods that need them, so ``build`` itself never loads the kernel.
+What differs between a free-edge fabric and a periodic cell is asked of the
+model's kind (:data:`FREE_EDGE` or :data:`PERIODIC`, below), chosen once from
+the centrelines, instead of branching on "periodic" in every method. The CAD and FEA packages are
+imported inside the methods that need them, so a model never loads the
+kernel until a solid, a file or a mesh is asked for.
 """
 
 from __future__ import annotations
@@ -12,114 +13,37 @@ import time
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
-from ._deprecation import deprecated_alias
-from ._types import Progress
-from .errors import GeometryError, ParameterError, UsageError
-from .geometry.centreline import YarnPath
-from .io.atomic import write_json
-from .io.cache import load_unit_cells, store_unit_cells
-from .io.report import build_report
-from .io.yarns_json import write_yarns_json
-from .knit.assembly import FabricCentrelines, UnitCellSet, assemble, tiling
-from .knit.pattern import Pattern, resolve_pattern
-from .params import DEFAULT_TOLERANCES, FabricParams, Tolerances
-from .sizing import COSTS, Stage, check_size, estimate
-from .solve.centreline_checks import CentrelineReport, half_stitch_lengths, measure_centrelines
-from .solve.energy import DEFAULT_WEIGHTS, EnergyWeights
-from .solve.periodic_box import BoxChoice, choose_box
-from .solve.relax import RelaxResult, relax_fabric
-from .solve.unit_cells import optimize_unit_cells
+from .._deprecation import deprecated_alias
+from .._types import Progress
+from ..errors import ParameterError, UsageError
+from ..geometry.centreline import YarnPath
+from ..geometry.periodic import PeriodicBox
+from ..io.atomic import write_json
+from ..io.report import build_report
+from ..io.yarns_json import write_yarns_json
+from ..knit.assembly import FabricCentrelines, tiling
+from ..knit.pattern import Pattern
+from ..params import FabricParams, Tolerances
+from ..sizing import COSTS, Stage
+from ..solve.centreline_checks import CentrelineReport
+from ..solve.energy import EnergyWeights
+from ..solve.periodic_box import BoxChoice, choose_box
+from ..solve.relax import RelaxResult
+from .unit_cells import UnitCellLibrary
 
 if TYPE_CHECKING:
     import cadquery
 
-    from .cad import GlbExport, InterferenceReport, YarnSolid
-    from .cad.periodic import PeriodicCell, TiledCheck
-    from .fea.abaqus import Material, TransverselyIsotropic
-    from .fea.pipeline import MeshRun
+    from ..cad import GlbExport, InterferenceReport, StepWriter, YarnSolid
+    from ..cad.periodic import PeriodicCell, TiledCheck
+    from ..fea.abaqus import Material, TransverselyIsotropic
+    from ..fea.pipeline import MeshRun
 
-#: The pattern built when none is given: the paper's 4 x 4 test.
-DEFAULT_PATTERN = "paper"
-
-
-@dataclass(frozen=True)
-class UnitCellLibrary:
-    """The eight optimized cells and how they were obtained.
-
-    Attributes
-    ----------
-    cells : UnitCellSet
-        Control points of the eight cells.
-    summaries : tuple of dict
-        One summary per cell (:meth:`knitcad.solve.unit_cells.UnitCellResult.summary`).
-    from_cache : bool
-        Whether they were read from the cell cache.
-    seconds : float
-        Time to load or optimize them.
-    """
-
-    cells: UnitCellSet
-    summaries: tuple[dict[str, Any], ...]
-    from_cache: bool
-    seconds: float
-
-
-def load_or_optimize_unit_cells(
-    params: FabricParams,
-    weights: EnergyWeights = DEFAULT_WEIGHTS,
-    *,
-    use_cache: bool = True,
-    workers: int = 1,
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
-    executor: Executor | None = None,
-) -> UnitCellLibrary:
-    """Load the eight cells from the cache, or optimize them and store them.
-
-    Parameters
-    ----------
-    params : FabricParams
-        Stitch dimensions.
-    weights : EnergyWeights
-        Weights of the cost function (part of the cache key).
-    use_cache : bool
-        Read and write the cell cache (``$KNITCAD_CACHE``).
-    workers : int
-        Processes for the optimization when no ``executor`` is given (1 = in this process).
-    tolerances : Tolerances
-        Requirements each optimized cell must meet.
-    executor : Executor, optional
-        Where the eight optimizations may run.
-
-    Returns
-    -------
-    UnitCellLibrary
-        The cells and how they were obtained.
-
-    Raises
-    ------
-    OptimizationError
-        A cell cannot meet its requirements.
-    """
-    t0 = time.perf_counter()
-    if use_cache:
-        hit = load_unit_cells(params, weights)
-        if hit is not None:
-            nodes, summaries = hit
-            return UnitCellLibrary(
-                UnitCellSet(params, nodes, optimized=True), tuple(summaries), True, time.perf_counter() - t0
-            )
-    results = optimize_unit_cells(params, weights, tolerances, workers=workers, executor=executor)
-    cell_nodes = tuple(r.nodes for r in results)
-    cell_summaries = [r.summary() for r in results]
-    if use_cache:
-        store_unit_cells(params, weights, cell_nodes, cell_summaries)
-    return UnitCellLibrary(
-        UnitCellSet(params, cell_nodes, optimized=True), tuple(cell_summaries), False, time.perf_counter() - t0
-    )
+__all__ = ["FREE_EDGE", "PERIODIC", "FabricKind", "FabricModel"]
 
 
 @dataclass
@@ -139,7 +63,7 @@ class FabricModel:
     unit_cells : UnitCellLibrary
         The eight unit cells it was assembled from.
     assembled : FabricCentrelines
-        The centrelines as assembled from the cells.
+        The centrelines as assembled from the unit cells.
     relaxation : RelaxResult or None
         The fabric relaxation, if it ran.
     measurements : CentrelineReport
@@ -187,6 +111,11 @@ class FabricModel:
         return self.yarns.periodic
 
     @property
+    def kind(self) -> FabricKind:
+        """What this fabric is, for the stages that differ: :data:`FREE_EDGE` or :data:`PERIODIC`."""
+        return PERIODIC if self.periodic else FREE_EDGE
+
+    @property
     def box(self) -> BoxChoice:
         """The periodic cell's box and how clear its cuts are (:func:`knitcad.solve.periodic_box.choose_box`).
 
@@ -208,7 +137,7 @@ class FabricModel:
     def periodic_cell(self) -> PeriodicCell:
         """The periodic cell's solids, cut at the box faces, with their paired cut faces (built on first use).
 
-        The typed value a mesher of the cell consumes
+        The typed value a mesher of the periodic cell consumes
         (:class:`knitcad.cad.periodic.PeriodicCell`): periods, box, each
         piece's solid and centreline (cut exactly at the faces it ends on),
         and every cut face with its partner on the opposite face.
@@ -219,7 +148,7 @@ class FabricModel:
             The fabric is not periodic.
         """
         if self._cell is None:
-            from .cad.periodic import periodic_cell as cut_periodic_cell
+            from ..cad.periodic import periodic_cell as cut_periodic_cell
 
             box = self.box
             t0 = time.perf_counter()
@@ -231,28 +160,17 @@ class FabricModel:
     def solids(self) -> list[YarnSolid]:
         """One checked :class:`knitcad.cad.YarnSolid` per course (built on first use).
 
-        A periodic cell: one per piece of yarn in the cell box (:attr:`cell`).
+        A periodic cell: one per piece of yarn in the cell box (:attr:`periodic_cell`).
         """
-        if self.periodic:
-            return self.periodic_cell.solids
-        if self._solids is None:
-            from .cad import make_yarn_solids
-
-            t0 = time.perf_counter()
-            self._solids = make_yarn_solids(
-                list(self.centrelines),
-                self.params.yarn_radius,
-                progress=self.progress,
-                tolerances=self.tolerances,
-                executor=self.executor,
-            )
-            self.timings["solids"] = time.perf_counter() - t0
-        return self._solids
+        return self.kind.solids(self)
 
     def interference(
         self, *, strict: bool = False, raise_on_failure: bool = False, executor: Executor | None = None
     ) -> InterferenceReport:
         """Show the written solids free of overlaps and folds (:func:`knitcad.cad.check_interference`).
+
+        A periodic cell is checked tiled 3 x 3 (:func:`knitcad.cad.periodic.tiled_check`),
+        as continuous yarns through every cell face.
 
         Parameters
         ----------
@@ -270,60 +188,28 @@ class FabricModel:
         InterferenceReport
             Per course and per near pair: the proof and what it measured.
         """
-        from .cad import check_interference
-
-        if self.periodic:
-            return self._tiled_interference(strict, raise_on_failure, executor)
-        solids = self.solids
-        t0 = time.perf_counter()
-        rep = check_interference(
-            solids,
-            list(self.centrelines),
-            self.tolerances,
-            strict=strict,
-            executor=executor if executor is not None else self.executor,
-            progress=self.progress,
-        )
-        self.timings["interference"] = time.perf_counter() - t0
-        self._interference = rep
+        rep = self._interference = self.kind.interference(self, strict, executor)
         if raise_on_failure:
             rep.raise_if_failed()
         return rep
 
-    def _tiled_interference(
-        self, strict: bool, raise_on_failure: bool, executor: Executor | None
-    ) -> InterferenceReport:
-        """A periodic cell's interference check: its 3 x 3 tiling (:func:`knitcad.cad.periodic.tiled_check`)."""
-        from .cad.periodic import tiled_check
-
-        _ = self.periodic_cell  # the periodic cell's own checks (pieces, face pairs) first
-        t0 = time.perf_counter()
-        self._tiled = tiled_check(
-            self.yarns, self.tolerances, executor=executor if executor is not None else self.executor, strict=strict
-        )
-        self.timings["interference"] = time.perf_counter() - t0
-        rep = self._interference = self._tiled.interference
-        if raise_on_failure:
-            rep.raise_if_failed()
-        return rep
-
+    # -- files (one verb: write_*; knitcad.api.formats.FORMATS names the method of each format) ------
     def write_step(self, path: str | Path) -> Path:
         """Write the solids to a STEP file (:func:`knitcad.cad.write_step`) and return its path.
 
         A periodic cell's pieces have planar cut faces, which the direct
         writer (tubes only) does not write: OpenCascade's writer writes them.
         """
-        from .cad import StepWriter, write_step
+        from ..cad import write_step
 
         t0 = time.perf_counter()
-        writer = StepWriter.OCCT if self.periodic else StepWriter.DIRECT
-        out = write_step(self.solids, path, writer=writer)
+        out = write_step(self.solids, path, writer=self.kind.step_writer())
         self.timings["export_step"] = time.perf_counter() - t0
         return out
 
     def write_iges(self, path: str | Path) -> Path:
         """Write the solids to an IGES file (:func:`knitcad.cad.write_iges`) and return its path."""
-        from .cad import write_iges
+        from ..cad import write_iges
 
         t0 = time.perf_counter()
         out = write_iges(self.solids, path)
@@ -349,7 +235,7 @@ class FabricModel:
         Path
             The path written; :meth:`report` then has a ``glb`` section.
         """
-        from .cad import write_glb
+        from ..cad import write_glb
 
         solids = self.solids
         d = deflection if deflection is not None else self.tolerances.tessellation * self.params.yarn_radius
@@ -368,28 +254,25 @@ class FabricModel:
 
     def write_yarns_json(self, path: str | Path) -> Path:
         """Write ``yarns.json`` (:mod:`knitcad.io.yarns_json`) and return its path."""
-        return write_yarns_json(path, self.yarns, box=self.box.box if self.periodic else None)
+        return write_yarns_json(path, self.yarns, box=self.kind.yarns_box(self))
 
     def write_preview(self, path: str | Path) -> Path:
-        """Render ``preview.png`` (:func:`knitcad.io.preview.write_preview`) and return its path."""
-        from .io.preview import preview_title, write_preview
+        """Write ``preview.png`` (:func:`knitcad.io.preview.write_preview`) and return its path."""
+        from ..io.preview import preview_title, write_preview
 
         t0 = time.perf_counter()
-        rows = self.pattern.to_string().split(";")
-        paths, title = list(self.centrelines), preview_title(self.pattern, self.params)
-        if self.periodic:
-            # A cell is best seen tiled: the 3 x 3 patch of the fabric it stands for.
-            tiled = tiling(self.yarns)
-            paths, rows = list(tiled.courses), tiled.pattern.to_string().split(";")
-            label, numbers = title.split("\n", 1)
-            title = f"{label}, periodic cell tiled 3 x 3\n{numbers}"
+        paths, rows, title = self.kind.preview(self, preview_title(self.pattern, self.params))
         write_preview(paths, self.params.yarn_radius, rows, path, title=title)
         self.timings["preview"] = time.perf_counter() - t0
         return Path(path)
 
+    def write_report(self, path: str | Path, sections: dict[str, Any] | None = None) -> Path:
+        """Write ``report.json`` atomically and return its path."""
+        return write_json(path, self.report(sections))
+
     def to_assembly(self) -> cadquery.Assembly:
         """Return the yarns as a ``cadquery.Assembly``, one named, coloured part per course."""
-        from .cad import to_assembly
+        from ..cad import to_assembly
 
         return to_assembly(self.solids)
 
@@ -467,8 +350,8 @@ class FabricModel:
         SolveStopped
             CalculiX stopped early; the curve up to there is written and ``exc.run`` holds it.
         """
-        from .fea.abaqus import Material as IsotropicMaterial
-        from .fea.pipeline import MeshOptions, SolveStopped, mesh_fabric
+        from ..fea.abaqus import Material as IsotropicMaterial
+        from ..fea.pipeline import MeshOptions, SolveStopped, mesh_fabric
 
         if load is None:
             load = "strain-xx" if self.periodic else "small"
@@ -501,16 +384,16 @@ class FabricModel:
         out.mkdir(parents=True, exist_ok=True)
 
         def step_file() -> Path:
-            return Path(step_path) if step_path else self.export_step(out / "fabric.step")
+            return Path(step_path) if step_path else self.write_step(out / "fabric.step")
 
         cell = None
         if self.periodic:
-            from .fea.periodic import CellInput
+            from ..fea.periodic import CellInput
 
-            points = np.array([c.point for c in self.geometry.contacts], dtype=float).reshape(-1, 3)
+            points = np.array([c.point for c in self.measurements.contacts], dtype=float).reshape(-1, 3)
             cell = CellInput(fabric=self.yarns, box=self.box.box, contact_points=points)
 
-        pairs = sorted({(min(c.course_a, c.course_b), max(c.course_a, c.course_b)) for c in self.geometry.contacts})
+        pairs = sorted({(min(c.course_a, c.course_b), max(c.course_a, c.course_b)) for c in self.measurements.contacts})
 
         def record(run: MeshRun) -> None:
             self.timings["mesh"] = run.mesh_seconds
@@ -547,7 +430,7 @@ class FabricModel:
         Parameters
         ----------
         sections : dict, optional
-            Further top-level sections to include (``mesh``, ``calculix``).
+            Further top-level sections to include (``mesh``, ``calculix``, ``files``).
         """
         extra: dict[str, Any] = {}
         if self._solids is not None:
@@ -561,14 +444,7 @@ class FabricModel:
             extra["interference"] = self._interference.as_dict()
         if self._glb is not None:
             extra["glb"] = self._glb.as_dict()
-        if self.periodic:
-            periodic: dict[str, Any] = {"periods": self.yarns.periods.as_dict()}  # type: ignore[union-attr]
-            periodic.update({"box": self.box.box.as_dict(), "box_choice": self.box.as_dict()})
-            if self._cell is not None:
-                periodic.update(self._cell.as_dict())
-            if self._tiled is not None:
-                periodic["tiled_3x3"] = self._tiled.as_dict()
-            extra["periodic"] = periodic
+        extra.update(self.kind.report_sections(self))
         extra.update(sections or {})
         return build_report(
             pattern=self.pattern,
@@ -583,10 +459,6 @@ class FabricModel:
             sections=extra,
         )
 
-    def write_report(self, path: str | Path, sections: dict[str, Any] | None = None) -> Path:
-        """Write ``report.json`` atomically and return its path."""
-        return write_json(path, self.report(sections))
-
     # -- deprecated names (CHANGELOG.md), kept for one release ------------------
     geometry = deprecated_alias("measurements", owner="FabricModel", prop=True)
     library = deprecated_alias("unit_cells", owner="FabricModel", prop=True)
@@ -597,118 +469,136 @@ class FabricModel:
     render_preview = deprecated_alias("write_preview", owner="FabricModel")
 
 
-def build(
-    pattern: str | Pattern = DEFAULT_PATTERN,
-    params: FabricParams | None = None,
-    *,
-    weights: EnergyWeights = DEFAULT_WEIGHTS,
-    tolerances: Tolerances = DEFAULT_TOLERANCES,
-    use_cache: bool = True,
-    relax: bool = True,
-    require_valid: bool = True,
-    progress: Progress | None = None,
-    workers: int = 1,
-    force_size: bool = False,
-    executor: Executor | None = None,
-    periodic: bool = False,
-) -> FabricModel:
-    """Build a fabric's centrelines: pattern -> cells -> assembly -> relaxation -> measurements.
+#: What a preview draws: the centrelines, the stitch chart's rows, and the title.
+PreviewScene = tuple[list[YarnPath], list[str], str]
 
-    Parameters
-    ----------
-    pattern : str or Pattern
-        A literal (``"kpkp;pkpk"``), a preset (``"jersey:8x6"``) or a Pattern.
-    params : FabricParams, optional
-        Stitch dimensions (default: the paper's).
-    weights : EnergyWeights
-        Weights of the cost function.
-    tolerances : Tolerances
-        Requirements the geometry is held to.
-    use_cache : bool
-        Read and write the cell cache.
-    relax : bool
-        Relax the assembled fabric.
-    require_valid : bool
-        Raise when the centrelines fail a requirement.
-    progress : callable, optional
-        ``progress(stage, done, total)``.
-    workers : int
-        Processes for the cell optimization when no ``executor`` is given.
-    force_size : bool
-        Build even when the size estimate (:mod:`knitcad.sizing`) of the
-        relaxation and checks exceeds the limits.
-    executor : Executor, optional
-        Where the cells and the CAD stages may run their tasks
-        (:func:`knitcad.parallel.executor`); the caller owns it. Default:
-        this process.
-    periodic : bool
-        Build a periodic unit cell: the pattern is one repeat (n columns by
-        m rows) of a fabric that tiles the plane with periods n W and m C;
-        the cells' contexts wrap around and the relaxation sees the
-        repeat's translates. Its solids are the pieces of yarn in the cell
-        box (:attr:`FabricModel.periodic_cell`).
 
-    Returns
-    -------
-    FabricModel
-        The built fabric.
+class FabricKind(Protocol):
+    """The stages that differ between a free-edge fabric and a periodic cell."""
 
-    Raises
-    ------
-    PatternError, ParameterError
-        Bad input.
-    SizeError
-        The fabric is estimated to take too long or too much memory.
-    OptimizationError
-        The cells cannot meet the requirements.
-    GeometryError
-        With ``require_valid``, the fabric's centrelines fail a requirement.
-    """
-    timings: dict[str, float] = {}
-    pat = pattern if isinstance(pattern, Pattern) else resolve_pattern(pattern)
-    params = params if params is not None else FabricParams()
-    check_size(
-        estimate(pat.n_cols * pat.n_rows, (Stage.RELAX, Stage.CENTRELINE_CHECKS)),
-        what=f"pattern {pat.n_cols} x {pat.n_rows}",
-        flag="force_size=True",
-        force=force_size,
-    )
+    #: Shown in messages and reports ("fabric", "periodic cell").
+    name: str
 
-    def tick(stage: str, k: int, n: int) -> None:
-        if progress is not None:
-            progress(stage, k, n)
+    def solids(self, model: FabricModel) -> list[YarnSolid]:
+        """The solids the files carry and the check examines (built on first use)."""
 
-    tick("cells", 0, 1)
-    lib = load_or_optimize_unit_cells(
-        params, weights, use_cache=use_cache, workers=workers, tolerances=tolerances, executor=executor
-    )
-    timings["cells"] = lib.seconds
-    tick("cells", 1, 1)
-    t0 = time.perf_counter()
-    assembled = assemble(pat, lib.cells, periodic=periodic)
-    timings["assembly"] = time.perf_counter() - t0
-    relaxation = None
-    if relax:
-        tick("relax", 0, 1)
-        relaxation = relax_fabric(assembled, weights, tolerances)
-        timings["relax"] = relaxation.seconds
-        tick("relax", 1, 1)
-    t0 = time.perf_counter()
-    final = relaxation.centrelines if relaxation is not None else assembled
-    measurements = measure_centrelines(final, tolerances, length_targets=half_stitch_lengths(assembled))
-    timings["geometry_checks"] = time.perf_counter() - t0
-    if require_valid and not measurements.passed:
-        raise GeometryError("the fabric's centrelines fail: " + "; ".join(measurements.failures))
-    return FabricModel(
-        pattern=pat,
-        params=params,
-        weights=weights,
-        tolerances=tolerances,
-        unit_cells=lib,
-        assembled=assembled,
-        relaxation=relaxation,
-        measurements=measurements,
-        timings=timings,
-        progress=progress,
-        executor=executor,
-    )
+    def interference(self, model: FabricModel, strict: bool, executor: Executor | None) -> InterferenceReport:
+        """The interference check of those solids (run now)."""
+
+    def step_writer(self) -> StepWriter:
+        """Which STEP writer writes these solids."""
+
+    def yarns_box(self, model: FabricModel) -> PeriodicBox | None:
+        """The cell box yarns.json records (None: a free fabric has none)."""
+
+    def preview(self, model: FabricModel, title: str) -> PreviewScene:
+        """What ``preview.png`` draws, titled ``title`` (the pattern and parameters)."""
+
+    def report_sections(self, model: FabricModel) -> dict[str, Any]:
+        """The kind's own sections of report.json."""
+
+
+class _FreeEdge:
+    """A fabric with free edges: one solid per course."""
+
+    name = "fabric"
+
+    def solids(self, model: FabricModel) -> list[YarnSolid]:
+        if model._solids is None:
+            from ..cad import make_yarn_solids
+
+            t0 = time.perf_counter()
+            model._solids = make_yarn_solids(
+                list(model.centrelines),
+                model.params.yarn_radius,
+                progress=model.progress,
+                tolerances=model.tolerances,
+                executor=model.executor,
+            )
+            model.timings["solids"] = time.perf_counter() - t0
+        return model._solids
+
+    def interference(self, model: FabricModel, strict: bool, executor: Executor | None) -> InterferenceReport:
+        from ..cad import check_interference
+
+        solids = model.solids
+        t0 = time.perf_counter()
+        rep = check_interference(
+            solids,
+            list(model.centrelines),
+            model.tolerances,
+            strict=strict,
+            executor=executor if executor is not None else model.executor,
+            progress=model.progress,
+        )
+        model.timings["interference"] = time.perf_counter() - t0
+        return rep
+
+    def step_writer(self) -> StepWriter:
+        from ..cad import StepWriter
+
+        return StepWriter.DIRECT
+
+    def yarns_box(self, model: FabricModel) -> PeriodicBox | None:
+        return None
+
+    def preview(self, model: FabricModel, title: str) -> PreviewScene:
+        return list(model.centrelines), model.pattern.to_string().split(";"), title
+
+    def report_sections(self, model: FabricModel) -> dict[str, Any]:
+        return {}
+
+
+class _Periodic:
+    """A periodic cell: the pieces of yarn in the cell box; checked, drawn and reported tiled 3 x 3."""
+
+    name = "periodic cell"
+
+    def solids(self, model: FabricModel) -> list[YarnSolid]:
+        return model.periodic_cell.solids
+
+    def interference(self, model: FabricModel, strict: bool, executor: Executor | None) -> InterferenceReport:
+        from ..cad.periodic import tiled_check
+
+        _ = model.periodic_cell  # the periodic cell's own checks (pieces, face pairs) first
+        t0 = time.perf_counter()
+        model._tiled = tiled_check(
+            model.yarns, model.tolerances, executor=executor if executor is not None else model.executor, strict=strict
+        )
+        model.timings["interference"] = time.perf_counter() - t0
+        return model._tiled.interference
+
+    def step_writer(self) -> StepWriter:
+        # The pieces have planar cut faces, which the direct writer (tubes only) does not write.
+        from ..cad import StepWriter
+
+        return StepWriter.OCCT
+
+    def yarns_box(self, model: FabricModel) -> PeriodicBox | None:
+        return model.box.box
+
+    def preview(self, model: FabricModel, title: str) -> PreviewScene:
+        # A periodic cell is best seen tiled: the 3 x 3 patch of the fabric it stands for.
+        tiled = tiling(model.yarns)
+        label, numbers = title.split("\n", 1)
+        return (
+            list(tiled.courses),
+            tiled.pattern.to_string().split(";"),
+            f"{label}, periodic cell tiled 3 x 3\n{numbers}",
+        )
+
+    def report_sections(self, model: FabricModel) -> dict[str, Any]:
+        periods = model.yarns.periods
+        assert periods is not None  # a periodic fabric has periods
+        periodic: dict[str, Any] = {"periods": periods.as_dict()}
+        periodic.update({"box": model.box.box.as_dict(), "box_choice": model.box.as_dict()})
+        if model._cell is not None:
+            periodic.update(model._cell.as_dict())
+        if model._tiled is not None:
+            periodic["tiled_3x3"] = model._tiled.as_dict()
+        return {"periodic": periodic}
+
+
+#: The two kinds (stateless: what they build is held by the model).
+FREE_EDGE: FabricKind = _FreeEdge()
+PERIODIC: FabricKind = _Periodic()
