@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ._types import Progress
-from .errors import GeometryError, ParameterError, UsageError
+from .errors import GeometryError, UsageError
 from .geometry.centreline import YarnPath
 from .io.atomic import write_json
 from .io.cache import load_cells, store_cells
@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 
     from .cad import GlbExport, InterferenceReport, YarnSolid
     from .cad.periodic import PeriodicCell, TiledCheck
-    from .fea.abaqus import Material, TransverselyIsotropic
+    from .fea.options import MeshOptions
     from .fea.pipeline import MeshRun
 
 #: The pattern built when none is given: the paper's 4 x 4 test.
@@ -390,65 +390,35 @@ class FabricModel:
 
         return to_assembly(self.solids)
 
-    def mesh(
-        self,
-        out_dir: str | Path,
-        *,
-        elements: str = "hex",
-        element_type: str | None = None,
-        order: int = 1,
-        around: int = 8,
-        element_size: float | None = None,
-        load: str | None = None,
-        strain: float = 0.01,
-        friction: float = 0.2,
-        material: Material | TransverselyIsotropic | None = None,
-        contact_stiffness: float | None = None,
-        displacement: float | None = None,
-        increment: tuple[float, float, float, float] | None = None,
-        run_ccx: bool = False,
-        ccx_timeout: float = 600.0,
-        threads: int = 2,
-        step_path: str | Path | None = None,
-    ) -> MeshRun:
+    def mesh(self, out_dir: str | Path, options: MeshOptions | None = None, **overrides: Any) -> MeshRun:
         """Mesh the yarns, write the ABAQUS/CalculiX deck ``fabric.inp`` and ``mesh.vtu``, optionally solve.
 
-        By default the yarns are swept into structured C3D20R hexahedra
+        By default the yarns are extruded into structured C3D20R hexahedra
         straight from the centrelines (8 elements around, 2R long, one ring);
         ``elements="tet"`` meshes the exported STEP solids with gmsh
         tetrahedra instead (C3D4, or C3D10 with ``order=2``). See
-        :class:`knitcad.fea.pipeline.MeshOptions` for every option and the
+        :class:`knitcad.fea.options.MeshOptions` for every option and the
         README's mesh section for why the defaults are what they are.
 
         Parameters
         ----------
         out_dir : str or Path
             Folder for the files (created).
-        elements, element_type, order, around, element_size
-            The mesh: family ``hex``/``tet``, ABAQUS type, tet order,
-            elements around the circle, element size (mm).
-        load : str, optional
-            ``small`` (today's small static step, the default), ``tension-course``,
-            ``tension-wale`` (NLGEOM clamp-to-clamp tension) or ``none``; a
-            periodic cell: ``strain-xx`` (default), ``strain-yy``, ``strain-xy``
-            (a macroscopic strain through periodic boundary conditions, see
-            :class:`knitcad.fea.abaqus.PeriodicStep`) or ``none``.
-        strain : float
-            Nominal strain the tension tests reach (a periodic cell: the macroscopic strain).
-        friction : float
-            Coulomb coefficient between the yarns.
-        material : Material or TransverselyIsotropic, optional
-            Default isotropic E = 1000 MPa, nu = 0.35.
-        contact_stiffness, displacement, increment
-            Penalty slope (MPa/mm), pull of the small step (mm), ``*STATIC`` controls.
-        run_ccx : bool
-            Run CalculiX; tension tests then write ``curve.csv`` and ``curve.png``.
-        ccx_timeout : float
-            Seconds CalculiX may run.
-        threads : int
-            CalculiX threads.
-        step_path : str or Path, optional
-            Tetrahedra: an existing STEP file of these solids (default: export ``fabric.step``).
+        options : MeshOptions, optional
+            Every choice of the mesh (default ``MeshOptions()``).
+        **overrides
+            Fields of :class:`~knitcad.fea.options.MeshOptions` to change
+            (``elements="tet"``, ``load="tension-course"``, ``strain=0.05``,
+            ``run_ccx=True``...), applied to ``options``. ``load`` (None:
+            ``small``, or ``strain-xx`` for a periodic cell) is ``small``,
+            ``tension-course``, ``tension-wale`` (NLGEOM clamp-to-clamp
+            tension) or ``none``; a periodic cell: ``strain-xx``,
+            ``strain-yy``, ``strain-xy`` (a macroscopic strain through
+            periodic boundary conditions, see
+            :class:`knitcad.fea.loadcases.strain.PeriodicStep`) or ``none``.
+            ``run_ccx=True`` runs CalculiX; a load with a curve then writes
+            ``curve.csv`` and ``curve.png``. ``step_path``: tetrahedra from an
+            existing STEP file of these solids (default: write ``fabric.step``).
 
         Returns
         -------
@@ -457,55 +427,42 @@ class FabricModel:
 
         Raises
         ------
+        TypeError
+            An override that is no field of MeshOptions.
         ParameterError
-            A bad option (also ``run_ccx`` with ``load="none"``).
+            A bad option (also ``run_ccx`` with ``load="none"``), or a load of
+            the other kind of fabric (a periodic cell or not); nothing is written.
         MeshError
             A non-positive Jacobian (no deck is written), or gmsh failed.
         SolveStopped
             CalculiX stopped early; the curve up to there is written and ``exc.run`` holds it.
         """
-        from .fea.abaqus import Material as IsotropicMaterial
-        from .fea.pipeline import MeshOptions, SolveStopped, mesh_fabric
+        from dataclasses import fields, replace
 
-        if load is None:
-            load = "strain-xx" if self.periodic else "small"
-        periodic_load = load in ("strain-xx", "strain-yy", "strain-xy")
-        if self.periodic and not (periodic_load or load == "none"):
-            raise ParameterError(
-                f"a periodic cell takes load strain-xx, strain-yy or strain-xy (or none), not {load!r}: "
-                "the free-edge load cases do not combine with --periodic"
+        from .fea.options import MeshOptions
+        from .fea.periodic import PeriodicCellInput
+        from .fea.pipeline import SolveStopped, mesh_fabric
+        from .loads import check_load
+
+        known = {f.name for f in fields(MeshOptions)}
+        unknown = sorted(set(overrides) - known)
+        if unknown:
+            raise TypeError(
+                f"FabricModel.mesh() got unexpected keyword argument(s) {', '.join(map(repr, unknown))}; "
+                f"the options are the fields of MeshOptions: {', '.join(sorted(known))}"
             )
-        if periodic_load and not self.periodic:
-            raise ParameterError(f"load {load!r} needs a periodic cell: build the fabric with periodic=True")
-        options = MeshOptions(
-            elements=elements,
-            element_type=element_type,
-            order=order,
-            around=around,
-            element_size=element_size,
-            load=load,  # type: ignore[arg-type]
-            strain=strain,
-            friction=friction,
-            material=material if material is not None else IsotropicMaterial(),
-            contact_stiffness=contact_stiffness,
-            displacement=displacement,
-            increment=increment,
-            run_ccx=run_ccx,
-            ccx_timeout=ccx_timeout,
-            threads=threads,
-        )
+        opts = replace(options if options is not None else MeshOptions(), **overrides)
+        check_load(opts.load, self.periodic, flags=False)  # before anything is written
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
 
         def step_file() -> Path:
-            return Path(step_path) if step_path else self.export_step(out / "fabric.step")
+            return Path(opts.step_path) if opts.step_path else self.export_step(out / "fabric.step")
 
-        cell = None
+        periodic_cell = None
         if self.periodic:
-            from .fea.periodic import CellInput
-
             points = np.array([c.point for c in self.geometry.contacts], dtype=float).reshape(-1, 3)
-            cell = CellInput(fabric=self.yarns, box=self.box.box, contact_points=points)
+            periodic_cell = PeriodicCellInput(fabric=self.yarns, box=self.box.box, contact_points=points)
 
         pairs = sorted({(min(c.course_a, c.course_b), max(c.course_a, c.course_b)) for c in self.geometry.contacts})
 
@@ -523,11 +480,11 @@ class FabricModel:
                 contact_pairs=pairs,
                 n_wales=self.pattern.n_cols,
                 n_courses=self.pattern.n_rows,
-                options=options,
+                options=opts,
                 step_file=step_file,
                 title=self.pattern.label(),
                 progress=self.progress,
-                cell=cell,
+                periodic_cell=periodic_cell,
             )
         except SolveStopped as exc:
             record(exc.run)

@@ -9,6 +9,7 @@ import time
 from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import KnitcadError, ParameterError, UsageError
+from ..loads import FE_LOADS, check_load
 from ..sizing import Stage
 from .common import build_from, check_size, check_workers, executor_from, failed_report, params_from, pattern_from
 from .progress import ProgressPrinter
@@ -16,7 +17,8 @@ from .staging import StagedOutput, keep_failure
 
 if TYPE_CHECKING:
     from ..api import FabricModel
-    from ..fea.abaqus import Material, TransverselyIsotropic
+    from ..fea.materials import Material, TransverselyIsotropic
+    from ..fea.options import MeshOptions
     from ..fea.pipeline import MeshRun
     from .parser import SharedOptions
 
@@ -78,7 +80,7 @@ def register(sub: Any, shared: SharedOptions) -> None:
     g = m.add_argument_group("load and material")
     g.add_argument(
         "--load",
-        choices=LOADS + PERIODIC_LOADS,
+        choices=[n.value for n in FE_LOADS],
         default=None,
         help="small (default), tension-course, tension-wale or none; with --periodic strain-xx (default: "
         "uniaxial stress along X), strain-yy (along Y) or strain-xy (simple shear), or none",
@@ -117,11 +119,6 @@ def register(sub: Any, shared: SharedOptions) -> None:
     m.set_defaults(func=run)
 
 
-#: The load cases (:class:`knitcad.fea.abaqus.LoadCase`), spelled out so that parsing imports no FEA code.
-LOADS = ("small", "tension-course", "tension-wale", "none")
-#: The load cases of a periodic cell.
-PERIODIC_LOADS = ("strain-xx", "strain-yy", "strain-xy")
-
 #: Transversely isotropic options: flag, TransverselyIsotropic field, metavar, help.
 _TRANSVERSE = (
     ("--axial-modulus", "axial_modulus", "E1", "transversely isotropic: modulus along the yarn, MPa (default 1000)"),
@@ -151,7 +148,7 @@ def _check(flag: str, value: float | None, *, zero_ok: bool = False) -> None:
 
 
 def _material(args: argparse.Namespace) -> Material | TransverselyIsotropic:
-    from ..fea.abaqus import Material, TransverselyIsotropic
+    from ..fea.materials import Material, TransverselyIsotropic
 
     given = {field: getattr(args, field) for _, field, _, _ in _TRANSVERSE if getattr(args, field) is not None}
     for flag, field, _, _ in _TRANSVERSE:
@@ -174,8 +171,8 @@ def _material(args: argparse.Namespace) -> Material | TransverselyIsotropic:
         raise UsageError(str(exc).replace("poisson_ratio", "--poisson-ratio")) from None
 
 
-def _options(args: argparse.Namespace) -> dict[str, Any]:
-    """The validated keyword arguments of :meth:`FabricModel.mesh`; bad values raise UsageError (exit 2)."""
+def _options(args: argparse.Namespace) -> MeshOptions:
+    """The validated options of the mesh stage; bad values raise UsageError (exit 2)."""
     _check("--element-size", args.element_size)
     _check("--strain", args.strain)
     _check("--friction", args.friction, zero_ok=True)
@@ -186,40 +183,32 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
     if args.strain >= 1:
         raise UsageError(f"--strain is a fraction (0.05 = 5 %), must be below 1, got {args.strain:g}")
     periodic = getattr(args, "periodic", False)
-    if args.load is None:
-        args.load = "strain-xx" if periodic else "small"
-    if periodic and args.load not in PERIODIC_LOADS + ("none",):
-        raise UsageError(
-            f"--load {args.load} does not combine with --periodic: a periodic cell takes "
-            f"{', '.join(PERIODIC_LOADS)} or none"
-        )
-    if not periodic and args.load in PERIODIC_LOADS:
-        raise UsageError(f"--load {args.load} is a periodic cell's load case: add --periodic")
-    if periodic and args.elements != "hex":
-        raise UsageError("--periodic meshes hexahedra only: drop --elements tet")
-    if args.run_ccx and args.load == "none":
-        raise UsageError("--run-ccx with --load none: the deck has no step, so there is nothing to solve")
-    opts = {
-        "elements": args.elements,
-        "element_type": args.element_type,
-        "order": args.order,
-        "around": args.around,
-        "element_size": args.element_size,
-        "load": args.load,
-        "strain": args.strain,
-        "friction": args.friction,
-        "contact_stiffness": args.contact_stiffness,
-        "material": _material(args),
-        "run_ccx": args.run_ccx,
-        "ccx_timeout": args.ccx_timeout,
-    }
-    from ..fea.pipeline import MeshOptions
-
     try:
-        MeshOptions(**opts)  # the remaining checks (element type within the family, material vs family)
+        load = check_load(args.load, periodic)
     except ParameterError as exc:
         raise UsageError(str(exc)) from None
-    return opts
+    if periodic and args.elements != "hex":
+        raise UsageError("--periodic meshes hexahedra only: drop --elements tet")
+    from ..fea.options import MeshOptions
+
+    try:
+        # The remaining checks: element type within the family, material vs family, --run-ccx with no step.
+        return MeshOptions(
+            elements=args.elements,
+            element_type=args.element_type,
+            order=args.order,
+            around=args.around,
+            element_size=args.element_size,
+            load=load,
+            strain=args.strain,
+            friction=args.friction,
+            contact_stiffness=args.contact_stiffness,
+            material=_material(args),
+            run_ccx=args.run_ccx,
+            ccx_timeout=args.ccx_timeout,
+        )
+    except ParameterError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def _summary(run: MeshRun, pattern: str) -> list[str]:
@@ -238,26 +227,8 @@ def _summary(run: MeshRun, pattern: str) -> list[str]:
         lines.append(q)
     lines.append(f"  contact pairs: {', '.join(f'{a}-{b}' for a, b in d.contact_pairs) or 'none'}")
     r = run.calculix
-    if r is not None:
-        if run.curve is not None and d.load.is_periodic:
-            cv = run.curve
-            comp = d.load.value.split("-")[1]
-            k0 = cv.initial_stiffness
-            lines.append(
-                f"  CalculiX: macroscopic strain {comp} {cv.strain_reached:.4g} reached in {len(r.increments)} "
-                f"increments, {r.wall_time:.1f} s; stress N_{comp} {cv.force_per_width[-1]:.5g} N/mm, initial "
-                f"tangent stiffness {'n/a' if k0 is None else f'{k0:.5g}'} N/mm"
-            )
-        elif run.curve is not None:
-            cv = run.curve
-            lines.append(
-                f"  CalculiX: strain {cv.strain_reached:.4g} reached in {len(r.increments)} increments, "
-                f"{r.wall_time:.1f} s; grip force {cv.force[-1]:.5g} N ({cv.force_per_width[-1]:.5g} N/mm)"
-            )
-        else:
-            lines.append(f"  CalculiX: {len(r.increments)} increments, {r.wall_time:.1f} s")
-            for k, v in r.reaction_forces.items():
-                lines.append(f"  reaction force {k}: ({', '.join(f'{x:.5g}' for x in v)})")
+    if r is not None and run.deck.load_case is not None:
+        lines += run.deck.load_case.run_lines(r, run.curve)
     return lines
 
 
@@ -289,7 +260,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                 model.export_step(step)
                 progress("export", 1, 1)
             try:
-                result = model.mesh(staged.folder, step_path=step, **opts)
+                result = model.mesh(staged.folder, opts, step_path=step)
             except SolveStopped as exc:
                 sections["mesh"] = exc.run.mesh_section()
                 sections["calculix"] = exc.run.calculix_section()

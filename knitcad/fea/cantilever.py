@@ -8,8 +8,8 @@ effect), compared with Euler-Bernoulli ``P L^3 / (3 E I)``, I = pi R^4 / 4
 (Timoshenko's shear term adds about +0.14 % at L = 40 R, nu = 0.35).
 
 Works for both mesh families: :func:`straight_yarn` gives the centreline for
-the hexahedral sweep; tetrahedral tubes come from a STEP file (meshed with
-:func:`~knitcad.fea.mesh.mesh_step`).
+the hexahedral mesh; tetrahedral tubes come from a STEP file (meshed with
+:func:`~knitcad.fea.tetmesh.tet_mesh_step`).
 """
 
 from __future__ import annotations
@@ -24,9 +24,12 @@ import numpy as np
 from .._types import FloatArray
 from ..geometry.centreline import YarnPath
 from ..io.atomic import write_text
-from .abaqus import Material, SolidMesh, _element_lines, _face_table, _fmt, _id_lines
 from .calculix import CalculixError, read_frd_displacements, run_calculix
+from .faces import face_table
 from .hexmesh import HexMesh
+from .inp import NodePrint, boundary_line, element_lines, fmt, id_lines, step_lines
+from .materials import Material, material_lines
+from .meshes import SolidMesh
 from .section import quad4_shape, quad8_shape
 
 __all__ = ["CantileverResult", "straight_yarn", "euler_bernoulli_deflection", "hex_cantilever_mesh", "run_cantilever"]
@@ -105,7 +108,7 @@ def _face_shape(n_nodes: int, a: float, b: float) -> tuple[FloatArray, FloatArra
 
 def _tip_faces(mesh: SolidMesh) -> np.ndarray:
     """(f, k) node indices of the element faces on the END1 cap."""
-    corners, full = _face_table(mesh.element_type)
+    corners, full = face_table(mesh.element_type)
     course = mesh.courses[0]
     cap = course.cap_nodes[1]
     rows = []
@@ -151,7 +154,7 @@ def run_cantilever(
 
     Parameters
     ----------
-    mesh : HexMesh or VolumeMesh
+    mesh : HexMesh or TetMesh
         A single straight yarn along +X.
     workdir : path
         Where ``cantilever.inp`` and CalculiX's files go.
@@ -173,24 +176,21 @@ def run_cantilever(
     forces = {nd: f * (load / total) for nd, f in forces.items()}
     c = mesh.courses[0]
     lines = ["*HEADING", f"knitcad cantilever: L = {length:g}, R = {radius:g}, {mesh.element_type}", "*NODE, NSET=NALL"]
-    lines += [f"{i}, {_fmt(x)}, {_fmt(y)}, {_fmt(z)}" for i, (x, y, z) in enumerate(mesh.nodes, start=1)]
+    lines += [f"{i}, {fmt(x)}, {fmt(y)}, {fmt(z)}" for i, (x, y, z) in enumerate(mesh.nodes, start=1)]
     lines.append(f"*ELEMENT, TYPE={mesh.element_type}, ELSET=YARN")
-    lines += _element_lines(1, c.elements + 1)
+    lines += element_lines(1, (c.elements + 1).tolist())
     lines.append("*NSET, NSET=CLAMP")
-    lines += _id_lines(c.cap_nodes[0] + 1)
-    lines += [
-        "*MATERIAL, NAME=YARN",
-        "*ELASTIC",
-        f"{_fmt(material.youngs_modulus)}, {_fmt(material.poisson_ratio)}",
-        "*SOLID SECTION, ELSET=YARN, MATERIAL=YARN",
-        "*STEP",
-        "*STATIC",
-        "*BOUNDARY",
-        "CLAMP, 1, 3",
-        "*CLOAD",
-    ]
-    lines += [f"{nd + 1}, 2, {_fmt(f[1])}" for nd, f in sorted(forces.items())]
-    lines += ["*NODE PRINT, NSET=CLAMP, TOTALS=ONLY", "RF", "*NODE FILE", "U", "*END STEP"]
+    lines += id_lines(c.cap_nodes[0] + 1)
+    lines += [*material_lines(material), f"*SOLID SECTION, ELSET=YARN, MATERIAL={material.name}"]
+    lines += step_lines(
+        nlgeom=False,
+        max_increments=None,
+        increment=None,
+        boundary=[boundary_line("CLAMP", 1, 3)],
+        cloads=[f"{nd + 1}, 2, {fmt(f[1])}" for nd, f in sorted(forces.items())],
+        prints=[NodePrint("CLAMP")],
+        node_file="U",
+    )
     inp = write_text(wd / "cantilever.inp", "\n".join(lines) + "\n")
     res = run_calculix(inp, wd, timeout=timeout, threads=threads, step_time=None)
     frd = read_frd_displacements(res.frd_path)
@@ -208,7 +208,8 @@ def run_cantilever(
 
 
 def hex_cantilever_mesh(radius: float, length: float, **settings: object) -> HexMesh:
-    """The swept hexahedral mesh of the straight tube (``settings`` go to :class:`SweepSettings`)."""
-    from .hexmesh import SweepSettings, mesh_centrelines
+    """The hexahedral mesh of the straight tube (``settings`` go to :class:`HexSettings`)."""
+    from .hexmesh import mesh_centrelines
+    from .hexsettings import HexSettings
 
-    return mesh_centrelines([straight_yarn(length)], radius, SweepSettings(**settings))  # type: ignore[arg-type]
+    return mesh_centrelines([straight_yarn(length)], radius, HexSettings(**settings))  # type: ignore[arg-type]

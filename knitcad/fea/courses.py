@@ -1,6 +1,6 @@
 """What every yarn mesh answers about its courses, hexahedral or tetrahedral.
 
-Numpy only: shared by :mod:`.hexmesh` and :mod:`.mesh` (gmsh).
+Numpy only: shared by :mod:`.hexmesh` and :mod:`.tetmesh`.
 """
 
 from __future__ import annotations
@@ -9,6 +9,8 @@ from collections.abc import Sequence
 from typing import Generic, Protocol, TypeVar
 
 import numpy as np
+
+from ..errors import ParameterError
 
 
 class _Course(Protocol):
@@ -51,3 +53,20 @@ class CourseMeshes(Generic[C]):
                     return c
             raise KeyError(key)
         return self.courses[key]
+
+    def course_index(self, key: int | str) -> int:
+        """The index of a course given by name or by index (negative counts from the end).
+
+        Raises
+        ------
+        ParameterError
+            No course of that name, or the index is out of range.
+        """
+        if isinstance(key, str):
+            names = self.course_names
+            if key not in names:
+                raise ParameterError(f"no course named {key!r} (courses: {', '.join(names)})")
+            return names.index(key)
+        if not (-len(self.courses) <= key < len(self.courses)):
+            raise ParameterError(f"course index {key} out of range (mesh has {len(self.courses)} courses)")
+        return key % len(self.courses)

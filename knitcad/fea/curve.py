@@ -1,9 +1,10 @@
-"""The force-strain curve of a tension test, from CalculiX's per-increment reaction totals.
+"""The force-strain curve of a load case, from CalculiX's per-increment reaction totals.
 
-For each converged increment at step time t (0..1): nominal strain S t, the
-total reaction force of the moving grip along the load (N), and that force
-divided by the fabric's extent across the load (N/mm; m C for course
-tension, n W for wale tension). The first point is the unloaded state (0, 0).
+For each converged increment at step time t (0..1): the nominal strain S t,
+the load's force (N) and that force per unit width of fabric across the
+load (N/mm). The first point is the unloaded state (0, 0). Which node sets
+give the force is the load case's business
+(:meth:`knitcad.fea.loadcases.LoadCase.read_curve`).
 """
 
 from __future__ import annotations
@@ -13,16 +14,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._types import FloatArray
-from ..geometry.periodic import Periods
-from .abaqus import PeriodicStep, TensionStep
-from .calculix import CalculixResult, parse_dat_displacements
 
-__all__ = ["ForceStrainCurve", "periodic_curve", "tension_curve"]
+__all__ = ["CurveReading", "ForceStrainCurve", "curve_from_increments"]
 
 
 @dataclass(frozen=True, eq=False)
 class ForceStrainCurve:
-    """A tension test's curve.
+    """A force-strain curve: a tension test's, or a periodic cell's macroscopic stress over its strain.
 
     Attributes
     ----------
@@ -78,6 +76,19 @@ class ForceStrainCurve:
         start = int(np.argmax(np.abs(f) > floor)) if np.any(np.abs(f) > floor) else f.size
         return bool(np.all(np.diff(f[max(start - 1, 0) :]) > 0)) if start < f.size else False
 
+    def until(self, i: int) -> ForceStrainCurve:
+        """The curve's first ``i`` points (its balance, one a converged increment, up to the same place)."""
+        keep = slice(0, i)
+        return ForceStrainCurve(
+            strain=self.strain[keep],
+            force=self.force[keep],
+            force_per_width=self.force_per_width[keep],
+            across=self.across,
+            balance=self.balance[: max(i - 1, 0)],
+            load=self.load,
+            free_strains={k: v[keep] for k, v in self.free_strains.items()},
+        )
+
     def as_dict(self) -> dict[str, object]:
         """The curve for report.json."""
         return {
@@ -99,34 +110,7 @@ class ForceStrainCurve:
         }
 
 
-def tension_curve(result: CalculixResult, step: TensionStep) -> ForceStrainCurve:
-    """Build the curve of ``step`` from ``result`` (the sets ``GRIP_MOVE`` and ``GRIP_FIX``).
-
-    Parameters
-    ----------
-    result : CalculixResult
-        Complete or stopped early; only its converged increments are used.
-    step : TensionStep
-        The step the deck held.
-
-    Returns
-    -------
-    ForceStrainCurve
-        (0, 0) and one point per converged increment.
-    """
-    axis = step.axis
-    hist = result.history
-    if "GRIP_MOVE" in hist:
-        t, f = hist["GRIP_MOVE"]
-        fx = hist.get("GRIP_FIX", (t, np.zeros_like(f)))[1]
-        n = min(len(t), len(fx))
-        t, fm, ff = t[:n], f[:n, axis], fx[:n, axis]
-    else:
-        t = fm = ff = np.zeros(0)
-    return _from_increments(t, fm, np.abs(fm + ff), step.strain, step.across, step.load.value)
-
-
-def _from_increments(
+def curve_from_increments(
     t: FloatArray,
     force: FloatArray,
     unbalanced: FloatArray,
@@ -137,7 +121,9 @@ def _from_increments(
 ) -> ForceStrainCurve:
     """The curve from the converged increments: step times (k,), the load force (k,) and what must vanish (k,).
 
-    The curve starts at (0, 0); ``balance`` is ``unbalanced`` over the largest ``|force|``.
+    The curve starts at (0, 0) and reaches ``strain`` at step time 1; its
+    force per width is ``force / across``; ``balance`` is ``unbalanced`` over
+    the largest ``|force|``; ``free_strains`` (name -> (k + 1,)) are kept as given.
     """
     scale = float(np.abs(force).max()) if force.size else 0.0
     f = np.concatenate([[0.0], force])
@@ -152,51 +138,18 @@ def _from_increments(
     )
 
 
-def periodic_curve(result: CalculixResult, step: PeriodicStep, periods: Periods) -> ForceStrainCurve:
-    """The macroscopic stress-strain curve of a periodic cell from its reference nodes.
+@dataclass(frozen=True, eq=False)
+class CurveReading:
+    """A load case's curve read from a CalculiX run.
 
-    The stress is a reference node's reaction force over the cell's edge
-    length across it (N/mm, per unit width of fabric), the reaction being
-    the total constraint force of its equations
-    (:attr:`~knitcad.fea.abaqus.PeriodicStep.stress_component`). ``balance``
-    is the largest of the fixed node's reaction and the forces of the free
-    reference directions over the largest stress force (0 in equilibrium, as
-    it must be). The free
-    macroscopic strains are read from the reference nodes' displacements
-    (``*NODE PRINT`` U).
-
-    Parameters
+    Attributes
     ----------
-    result : CalculixResult
-        Complete or stopped early; only its converged increments are used.
-    step : PeriodicStep
-        The step the deck held.
-    periods : Periods
-        The cell's periods (its edge lengths).
+    curve : ForceStrainCurve
+        The curve up to the last converged increment that is physically sound.
+    stopped : str, optional
+        Why the curve was cut before CalculiX's last increment: the run is
+        then a failure with this message (None: the curve is whole).
     """
-    ref, axis, across_name = step.stress_component
-    across = periods.y if across_name == "y" else periods.x
-    hist = result.history
-    if ref in hist:
-        t, f = hist[ref]
-        # What must vanish: the fixed node's reaction and the forces of the free reference directions.
-        rest = [np.linalg.norm(hist[k][1], axis=1) for k in ("PBC_FIX", "PBC_FOLLOW") if k in hist]
-        rest += [np.abs(hist[name][1][:, a]) for name, a in step.free_components if name in hist]
-        n = min([len(t), *(len(r) for r in rest)])
-        # CalculiX may close a step with a vanishing increment (1e-6 of the step) at the same printed time:
-        # keep the last point of each time.
-        last = np.flatnonzero(np.r_[np.diff(t[:n]) > 1e-9 * max(1.0, float(t[:n].max(initial=0.0))), True])
-        t, fm = t[last], f[last, axis]
-        ff = np.max([r[last] for r in rest], axis=0) if rest else np.zeros(last.size)
-    else:
-        t = fm = ff = np.zeros(0)
-        last = np.zeros(0, dtype=np.int64)
-    free: dict[str, FloatArray] = {}
-    disp = parse_dat_displacements(result.dat_path.read_text(errors="replace")) if result.dat_path.is_file() else {}
-    wanted = {"strain-xx": (("REF_Y", 1, "yy", periods.y), ("REF_Y", 0, "xy", periods.y)),
-              "strain-yy": (("REF_X", 0, "xx", periods.x), ("REF_Y", 0, "xy", periods.y))}.get(step.load.value, ())  # fmt: skip
-    for name, comp, label, length in wanted:
-        if name in disp and last.size and (disp[name][1].shape[0] > last.max()):
-            u = disp[name][1][last, comp] / length
-            free[label] = np.concatenate([[0.0], u])
-    return _from_increments(t, fm, ff, step.strain, across, step.load.value, free)
+
+    curve: ForceStrainCurve
+    stopped: str | None = None

@@ -6,23 +6,24 @@ node on a cell face has a partner on the opposite face at exactly the period
 translation, by construction rather than by matching within a tolerance:
 
 - Each course is swept once over its whole X period, apex to apex
-  (:func:`~knitcad.fea.hexmesh.sweep_yarn` with ``closed=True``): the frame is
+  (:func:`~knitcad.fea.extrude.extrude_yarn` with ``closed=True``): the frame is
   twisted evenly so that it closes, and the last section *is* the first one
   translated by ``(px, 0, 0)``. Both lie on the X faces (the tangent at an
   apex is along X).
-- Every Y cut of the course is a station of that sweep (a
-  :class:`~knitcad.fea.hexmesh.Break` with ``axis=1``) whose section lies in
+- Every Y cut of the course is a station of that extrusion (a
+  :class:`~knitcad.fea.extrude.Break` with ``axis=1``) whose section lies in
   the plane ``y = y0 + k py``: each of its nodes is moved along the yarn onto
   the plane (nodes on the circle stay on the tube), the neighbouring sections
   tilted part of the way.
-- The sweep is then split at those sections into the cell's pieces, each
+- The extrusion is then split at those sections into the cell's pieces, each
   translated by ``-source py`` into the box (the same pieces, names and order
   as the STEP solids: :func:`~knitcad.solve.periodic_box.centreline_pieces`).
   The two pieces either side of a cut hold copies of one section, so the
   copy on ``y1`` and the copy on ``y0`` differ by ``(0, py, 0)`` to rounding.
 
-:class:`PeriodicPairs` lists the pairs; :func:`~knitcad.fea.abaqus.write_inp`
-turns them into ``*EQUATION`` constraints to two reference nodes.
+:class:`~knitcad.fea.periodic_pairs.PeriodicPairs` lists the pairs;
+:mod:`knitcad.fea.periodic_bc` turns them into ``*EQUATION`` constraints to
+two reference nodes in the deck.
 Pure numpy.
 """
 
@@ -30,78 +31,31 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 
 from .._types import FloatArray
 from ..errors import MeshError, ParameterError
-from ..geometry.periodic import PeriodicBox, Periods
+from ..geometry.periodic import PeriodicBox
 from ..geometry.spline import bernstein
 from ..knit.assembly import FabricCentrelines
 from ..solve.periodic_box import CentrelinePiece, centreline_pieces, period_chain
-from .hexmesh import Break, HexMesh, SweepSettings, _YarnSweep, assemble_hex_mesh, sweep_yarn
+from .extrude import Break, YarnExtrusion, extrude_yarn
+from .hexmesh import HexMesh, assemble_hex_mesh
+from .hexsettings import HexSettings
+from .periodic_pairs import PAIR_MATCH, PeriodicPairs
 from .section import section_mesh
 
-__all__ = ["PAIR_MATCH", "CellInput", "PeriodicPairs", "cell_contact_pairs", "mesh_periodic_cell", "piece_samples"]
-
-#: Largest allowed distance between a node's translate and its partner, relative to the period.
-PAIR_MATCH = 1e-9
+__all__ = ["PeriodicCellInput", "mesh_periodic_cell", "periodic_cell_contact_pairs", "piece_samples"]
 
 
-@dataclass(frozen=True, eq=False)
-class PeriodicPairs:
-    """The node pairs of a periodic mesh's opposite faces.
-
-    Attributes
-    ----------
-    box : PeriodicBox
-        The cell box (periods ``box.periods``).
-    x_pairs : (p, 2) int
-        Rows ``(node on x = x0 + px, its partner on x = x0)``, 0-based: the
-        first is the second translated by ``(px, 0, 0)``.
-    y_pairs : (q, 2) int
-        Rows ``(node on y = y0 + py, its partner on y = y0)``.
-    piece_course : (k,) int
-        The course of the repeat each course of the mesh (a piece) belongs to.
-    max_mismatch : float
-        Largest ``|x[dependent] - x[partner] - period| / period`` over every pair.
-    """
-
-    box: PeriodicBox
-    x_pairs: np.ndarray
-    y_pairs: np.ndarray
-    piece_course: np.ndarray
-    max_mismatch: float
-
-    @property
-    def periods(self) -> Periods:
-        """The lattice."""
-        return self.box.periods
-
-    @property
-    def face_nodes(self) -> np.ndarray:
-        """Sorted indices of every node on a cell face (either side of a pair)."""
-        return np.unique(np.concatenate([self.x_pairs.ravel(), self.y_pairs.ravel()]))
-
-    def as_dict(self) -> dict[str, Any]:
-        """Return the pairs as report.json's ``mesh.periodic`` block lists them."""
-        return {
-            "periods": self.periods.as_dict(),
-            "box": self.box.as_dict(),
-            "x_pairs": int(self.x_pairs.shape[0]),
-            "y_pairs": int(self.y_pairs.shape[0]),
-            "max_mismatch": self.max_mismatch,
-        }
-
-
-def _piece_sweep(y: _YarnSweep, a: int, b: int, order: int, ns: int, nq: int, shift: FloatArray) -> _YarnSweep:
+def _piece(y: YarnExtrusion, a: int, b: int, order: int, ns: int, nq: int, shift: FloatArray) -> YarnExtrusion:
     """Main stations ``a..b`` of a swept yarn as a yarn of their own, translated by ``shift``."""
     lo, hi = int(y.section_start[a]), int(y.section_start[b]) + ns
     keep = (y.slab >= a) & (y.slab < b)
     faces = y.boundary_faces[(y.boundary_faces[:, 0] >= a * nq) & (y.boundary_faces[:, 0] < b * nq)].copy()
     faces[:, 0] -= a * nq
-    return _YarnSweep(
+    return YarnExtrusion(
         nodes=y.nodes[lo:hi] + shift,
         elements=y.elements[keep] - lo,
         boundary_faces=faces,
@@ -117,9 +71,9 @@ def _piece_sweep(y: _YarnSweep, a: int, b: int, order: int, ns: int, nq: int, sh
 
 
 def mesh_periodic_cell(
-    fabric: FabricCentrelines, box: PeriodicBox, radius: float, settings: SweepSettings | None = None
+    fabric: FabricCentrelines, box: PeriodicBox, radius: float, settings: HexSettings | None = None
 ) -> HexMesh:
-    """Sweep a periodic cell's courses into hexahedra with conformal cut faces (see the module notes).
+    """Extrude a periodic cell's courses into hexahedra with conformal cut faces (see the module notes).
 
     Parameters
     ----------
@@ -129,7 +83,7 @@ def mesh_periodic_cell(
         Its cell box (:func:`knitcad.solve.periodic_box.choose_box`).
     radius : float
         Yarn radius R (mm).
-    settings : SweepSettings
+    settings : HexSettings
         Element type, elements around, spacing (as for any fabric).
 
     Returns
@@ -146,37 +100,37 @@ def mesh_periodic_cell(
         A non-positive Jacobian, or a node pair off its translate by more
         than :data:`PAIR_MATCH` of the period.
     """
-    settings = settings if settings is not None else SweepSettings()
+    settings = settings if settings is not None else HexSettings()
     periods = fabric.periods
     if periods is None:
         raise ParameterError("a periodic mesh needs a periodic fabric (build it with periodic=True)")
     t0 = time.perf_counter()
     section = section_mesh(settings.around, settings.order, settings.layers)
     ns, nq, order = section.n_nodes, section.quads.shape[0], settings.order
-    cell = centreline_pieces(fabric, box)
-    sweeps: dict[str, _YarnSweep] = {}
+    pieces = centreline_pieces(fabric, box)
+    parts: dict[str, YarnExtrusion] = {}
     # (dependent piece, its local nodes, partner piece, its local nodes, axis): node i of one is node i of the other.
     links: list[tuple[str, np.ndarray, str, np.ndarray, int]] = []
     for j, path in enumerate(fabric.courses):
         chain = period_chain(path, periods)
-        mine: list[CentrelinePiece] = sorted((p for p in cell if p.course == j), key=lambda p: p.u0)
-        y = sweep_yarn(chain, radius, settings, section, breaks=[Break(p.u0, axis=1) for p in mine[1:]], closed=True)
+        mine: list[CentrelinePiece] = sorted((p for p in pieces if p.course == j), key=lambda p: p.u0)
+        y = extrude_yarn(chain, radius, settings, section, breaks=[Break(p.u0, axis=1) for p in mine[1:]], closed=True)
         bounds = [0, *(int(i) for i in y.break_stations), y.stations.size - 1]
         for p, a, b in zip(mine, bounds[:-1], bounds[1:]):
-            sweeps[p.name] = _piece_sweep(y, a, b, order, ns, nq, periods.vector(0, -p.source))
+            parts[p.name] = _piece(y, a, b, order, ns, nq, periods.vector(0, -p.source))
         for p, q in zip(mine[:-1], mine[1:]):
-            end, start = sweeps[p.name].cap_nodes[1], sweeps[q.name].cap_nodes[0]
+            end, start = parts[p.name].cap_nodes[1], parts[q.name].cap_nodes[0]
             if p.end_face == "y1":
                 links.append((p.name, end, q.name, start, 1))
             else:
                 links.append((q.name, start, p.name, end, 1))
         links.append(
-            (mine[-1].name, sweeps[mine[-1].name].cap_nodes[1], mine[0].name, sweeps[mine[0].name].cap_nodes[0], 0)
+            (mine[-1].name, parts[mine[-1].name].cap_nodes[1], mine[0].name, parts[mine[0].name].cap_nodes[0], 0)
         )
-    mesh = assemble_hex_mesh([(p.name, sweeps[p.name]) for p in cell], radius, settings, section, t0)
+    mesh = assemble_hex_mesh([(p.name, parts[p.name]) for p in pieces], radius, settings, section, t0)
     nodes = mesh.nodes
-    starts = np.cumsum([0, *(sweeps[p.name].nodes.shape[0] for p in cell)])
-    offsets = {p.name: int(o) for p, o in zip(cell, starts)}
+    starts = np.cumsum([0, *(parts[p.name].nodes.shape[0] for p in pieces)])
+    offsets = {p.name: int(o) for p, o in zip(pieces, starts)}
     pairs: dict[int, list[np.ndarray]] = {0: [], 1: []}
     worst = 0.0
     for dep, dep_local, ind, ind_local, axis in links:
@@ -202,14 +156,14 @@ def mesh_periodic_cell(
             box=box,
             x_pairs=x_pairs,
             y_pairs=y_pairs,
-            piece_course=np.array([p.course for p in cell], dtype=np.int64),
+            piece_course=np.array([p.course for p in pieces], dtype=np.int64),
             max_mismatch=worst,
         ),
     )
 
 
 @dataclass(frozen=True, eq=False)
-class CellInput:
+class PeriodicCellInput:
     """What the periodic mesh stage needs of a periodic fabric.
 
     Attributes
@@ -240,7 +194,9 @@ def _into_box(points: FloatArray, box: PeriodicBox) -> FloatArray:
     return p
 
 
-def cell_contact_pairs(cell: CellInput, radius: float, samples: int = 32) -> list[tuple[int, int]]:
+def periodic_cell_contact_pairs(
+    periodic_cell: PeriodicCellInput, radius: float, samples: int = 32
+) -> list[tuple[int, int]]:
     """The pairs of pieces (indices in mesh order) that meet at the fabric's designed contacts.
 
     Each designed contact, brought into the box, lies between two yarns at
@@ -256,10 +212,10 @@ def cell_contact_pairs(cell: CellInput, radius: float, samples: int = 32) -> lis
     from scipy.spatial import cKDTree
 
     trees = []
-    for pts in piece_samples(cell, samples):
+    for pts in piece_samples(periodic_cell, samples):
         trees.append(cKDTree(pts))
     pairs: set[tuple[int, int]] = set()
-    for point in _into_box(cell.contact_points, cell.box):
+    for point in _into_box(periodic_cell.contact_points, periodic_cell.box):
         near = [k for k, t in enumerate(trees) if t.query(point)[0] < 1.25 * radius]
         if len(near) != 2:
             raise MeshError(
@@ -270,7 +226,7 @@ def cell_contact_pairs(cell: CellInput, radius: float, samples: int = 32) -> lis
     return sorted(pairs)
 
 
-def piece_samples(cell: CellInput, per_segment: int = 32) -> list[FloatArray]:
+def piece_samples(periodic_cell: PeriodicCellInput, per_segment: int = 32) -> list[FloatArray]:
     """(k, 3) points along each piece's centreline, in mesh order (for the deck's contact surfaces)."""
     u = np.linspace(0.0, 1.0, per_segment + 1)
-    return [np.einsum("qj,sjd->sqd", bernstein(u, 0), p.bezier).reshape(-1, 3) for p in cell.pieces()]
+    return [np.einsum("qj,sjd->sqd", bernstein(u, 0), p.bezier).reshape(-1, 3) for p in periodic_cell.pieces()]

@@ -13,7 +13,7 @@ nodes of the ring edges on the circle lie on the circle at the arc midpoints,
 so the discrete boundary deviates from the circle by about 0.0008 R at 8
 around (0.0006 mm at R = 0.75 mm) instead of the polygon's R (1 - cos(pi/N)).
 
-Coordinates are of the unit disc; the sweep scales them by the yarn radius.
+Coordinates are of the unit disc; the extrusion scales them by the yarn radius.
 Pure numpy.
 """
 
@@ -27,9 +27,9 @@ import numpy as np
 
 from .._types import FloatArray
 from ..errors import ParameterError
+from .element_types import check_around
 
 __all__ = [
-    "MIN_AROUND",
     "SectionLayout",
     "SectionMesh",
     "quad4_shape",
@@ -38,9 +38,6 @@ __all__ = [
     "section_mesh",
     "section_properties",
 ]
-
-#: The fewest element edges on the circle (4 core cells, one ring of 8).
-MIN_AROUND = 8
 
 
 @dataclass(frozen=True)
@@ -224,11 +221,6 @@ def _build(layout: SectionLayout, order: int) -> SectionMesh:
     )
 
 
-def _check_around(around: int) -> None:
-    if isinstance(around, bool) or not isinstance(around, (int, np.integer)) or around < MIN_AROUND or around % 4:
-        raise ParameterError(f"around must be a multiple of 4 and at least {MIN_AROUND}, got {around!r}")
-
-
 @lru_cache(maxsize=32)
 def section_layout(around: int, layers: int | None = None) -> SectionLayout:
     """Return the best-shaped O-grid layout with ``around`` edges on the circle.
@@ -251,7 +243,7 @@ def section_layout(around: int, layers: int | None = None) -> SectionLayout:
     ParameterError
         ``around`` is not a multiple of 4 of at least 8, or ``layers`` < 1.
     """
-    _check_around(around)
+    check_around(around)
     if layers is not None and layers < 1:
         raise ParameterError(f"layers must be at least 1, got {layers!r}")
     best: tuple[float, SectionLayout] | None = None

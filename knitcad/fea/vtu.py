@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io.atomic import atomic_write
-from .abaqus import SolidMesh
+from .meshes import SolidMesh
 
 __all__ = ["write_vtu"]
 
@@ -27,7 +27,7 @@ def write_vtu(mesh: SolidMesh, path: str | os.PathLike[str], displacement: np.nd
 
     Parameters
     ----------
-    mesh : VolumeMesh or HexMesh
+    mesh : TetMesh or HexMesh
     path : path-like
     displacement : (n_nodes, 3) float, optional
         Nodal displacements (NaN where unknown).

@@ -1,7 +1,9 @@
-"""``curve.csv`` and ``curve.png``: a tension test's force-strain curve, written atomically.
+"""``curve.csv`` and ``curve.png``: a force-strain curve, written atomically.
 
-Takes plain arrays (this package does not know the FEA types); matplotlib is
-imported only when the plot is drawn (Agg backend, no display).
+Takes plain arrays, a header and axis labels (this package does not know the
+FEA types: each load case names its own columns and axes,
+:mod:`knitcad.fea.loadcases`); matplotlib is imported only when the plot is
+drawn (Agg backend, no display).
 """
 
 from __future__ import annotations
@@ -15,17 +17,7 @@ import numpy as np
 from .._types import FloatArray
 from .atomic import atomic_write, write_text
 
-__all__ = ["CSV_HEADER", "PERIODIC_CSV_HEADER", "TENSION_LABELS", "write_curve_csv", "plot_curve"]
-
-#: The CSV header (units in the names).
-CSV_HEADER = "strain,force_N,force_per_width_N_per_mm"
-
-
-#: The header of a periodic cell's curve: the reference node's reaction and the macroscopic stress.
-PERIODIC_CSV_HEADER = "strain,reaction_force_N,stress_N_per_mm"
-
-#: A tension test's plot axes: the x axis, the left and the right axis.
-TENSION_LABELS = ("nominal strain (%)", "grip force (N)", "force per unit width (N/mm)")
+__all__ = ["write_curve_csv", "write_curve_png"]
 
 
 def write_curve_csv(
@@ -34,12 +26,13 @@ def write_curve_csv(
     force: FloatArray,
     force_per_width: FloatArray,
     *,
-    header: str = CSV_HEADER,
+    header: str,
     extra: dict[str, FloatArray] | None = None,
 ) -> Path:
-    """Write ``strain, force_N, force_per_width_N_per_mm`` rows (k,) each; return the path.
+    """Write rows of strain, force and force per width, (k,) each; return the path.
 
-    ``header`` names the three columns; ``extra`` adds columns (name -> (k,) values).
+    ``header`` names the three columns (``strain,force_N,force_per_width_N_per_mm``...);
+    ``extra`` adds columns (name -> (k,) values).
     """
     extra = extra or {}
     cols = [
@@ -52,16 +45,16 @@ def write_curve_csv(
     return write_text(path, "\n".join(rows) + "\n")
 
 
-def plot_curve(
+def write_curve_png(
     path: str | os.PathLike[str],
     strain: FloatArray,
     force: FloatArray,
     *,
     across: float,
     title: str,
-    labels: tuple[str, str, str] = TENSION_LABELS,
+    labels: tuple[str, str, str],
 ) -> Path:
-    """Draw force (N, left axis) and force per unit width (N/mm, right axis) over nominal strain (%).
+    """Draw force (N, left axis) and force per unit width (N/mm, right axis) over strain (%); return the path.
 
     Parameters
     ----------

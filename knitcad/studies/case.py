@@ -12,7 +12,6 @@ interrupt (or the worker's death) leaves nothing behind.
 
 from __future__ import annotations
 
-import inspect
 import os
 import socket
 import time
@@ -221,7 +220,7 @@ def _write_outputs(
     if outputs.mesh is None:
         return None
     options = outputs.mesh_options
-    if "step" in outputs.formats and "step_path" in inspect.signature(model.mesh).parameters:
+    if "step" in outputs.formats:
         options["step_path"] = folder.path(FORMAT_WRITERS["step"][0])
     track("mesh", 0, 1)
     if outputs.run_ccx:
@@ -234,15 +233,15 @@ def _write_outputs(
         return fea
     model.timings["calculix"] = run.calculix.wall_time
     sections["calculix"] = run.calculix_section()
-    fea.update(_tension(run))
+    fea.update(_curve_columns(run))
     return fea
 
 
-def _tension(run: MeshRun) -> dict[str, Any]:
+def _curve_columns(run: MeshRun) -> dict[str, Any]:
     """Initial stiffness (N per unit strain), final force (N) and strain of the run's force-strain curve.
 
-    The curve exists for the tension load cases (``tension-course``,
-    ``tension-wale``); the small step gives none, and then no FEA columns.
+    A load case with a curve gives them (the tension tests); one without
+    (the small step) gives no FEA columns.
     """
     c = run.curve
     if c is None or c.strain.size < 2:

@@ -17,7 +17,7 @@ A study is a TOML file (or the dict it parses to)::
     formats = ["json", "step"]
     check = true
 
-    [outputs.mesh]                  # mesh each case: the keyword options of FabricModel.mesh,
+    [outputs.mesh]                  # mesh each case: the fields of knitcad.fea.options.MeshOptions,
     element-size = 0.375            # spelt as `knitcad mesh` spells them
     # run-ccx = true                # (in [outputs]) run CalculiX on each deck
 
@@ -37,8 +37,10 @@ import itertools
 import math
 import os
 import sys
+import types
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from enum import Enum
 from pathlib import Path
 from typing import Any
 
@@ -78,9 +80,9 @@ OUTPUT_KEYS: tuple[str, ...] = ("formats", "check", "strict-cad", "preview", "me
 SECTIONS: tuple[str, ...] = ("grid", "case", "outputs")
 #: The pattern of a case that names none (as ``knitcad build``).
 DEFAULT_PATTERN = "paper"
-#: FabricModel.mesh arguments a study does not set (the case's folder and files are the sweep's).
-# Set by the study itself: the solver by `run-ccx` / `ccx-timeout`, its threads (one per case in a worker).
-_MESH_RESERVED = frozenset({"self", "out_dir", "step_path", "run_ccx", "ccx_timeout", "threads"})
+#: MeshOptions fields a study does not set in ``[outputs.mesh]``: the STEP file is the case's own, and the
+#: study sets the solver itself (`run-ccx` / `ccx-timeout` in [outputs], one thread per case in a worker).
+_MESH_RESERVED = frozenset({"step_path", "run_ccx", "ccx_timeout", "threads"})
 
 
 @dataclass(frozen=True)
@@ -98,8 +100,8 @@ class Outputs:
     preview : bool
         Write ``preview.png``.
     mesh : tuple of (str, value) pairs, or None
-        Keyword arguments of :meth:`knitcad.api.FabricModel.mesh` (snake_case);
-        None: no mesh.
+        Fields of :class:`knitcad.fea.options.MeshOptions` (snake_case), the
+        overrides :meth:`knitcad.api.FabricModel.mesh` takes; None: no mesh.
     run_ccx : bool
         Run CalculiX on each case's deck.
     ccx_timeout : float
@@ -122,7 +124,7 @@ class Outputs:
 
     @property
     def mesh_options(self) -> dict[str, Any]:
-        """The keyword arguments of :meth:`~knitcad.api.FabricModel.mesh` (empty without a mesh)."""
+        """The overrides of :meth:`~knitcad.api.FabricModel.mesh`, MeshOptions fields (empty without a mesh)."""
         return dict(self.mesh or ())
 
     def stages(self) -> tuple[Stage, ...]:
@@ -368,7 +370,7 @@ def _outputs(chk: _Checker, table: Any) -> Outputs:
 
 
 def _mesh_options(chk: _Checker, value: Any) -> tuple[tuple[str, Any], ...] | None:
-    """Check ``[outputs.mesh]`` against the keyword arguments :meth:`FabricModel.mesh` takes today."""
+    """Check ``[outputs.mesh]`` against the fields of :class:`~knitcad.fea.options.MeshOptions` and their types."""
     where = "[outputs.mesh]"
     if value is False:
         return None
@@ -377,51 +379,67 @@ def _mesh_options(chk: _Checker, value: Any) -> tuple[tuple[str, Any], ...] | No
     if not isinstance(value, Mapping):
         chk.add("[outputs]", "mesh", f"must be true, false or a table of mesh options, got {_show(value)}")
         return None
-    import inspect
+    from ..fea.options import MeshOptions  # light: the fields are the list of options, whatever it grows to
 
-    from ..api import FabricModel  # the signature is the list of options, whatever it grows to
-
-    params = {
-        name.replace("_", "-"): p
-        for name, p in inspect.signature(FabricModel.mesh).parameters.items()
-        if name not in _MESH_RESERVED and p.kind is inspect.Parameter.KEYWORD_ONLY
-    }
-    chk.unknown_keys(where, value, tuple(params))
+    kinds = _mesh_kinds()
+    chk.unknown_keys(where, value, tuple(kinds))
     options = []
     for key, v in value.items():
-        if key not in params:
+        if key not in kinds:
             continue
-        expected = _annotation_types(str(params[key].annotation))
-        if expected and not _has_type(v, expected):
-            chk.add(where, key, f"must be {' or '.join(sorted(expected))}, got {_show(v)}")
+        problem = _kind_problem(v, kinds[key])
+        if problem:
+            chk.add(where, key, problem)
         elif isinstance(v, float) and not math.isfinite(v):
             chk.add(where, key, f"must be finite, got {v!r}")
         else:
             options.append((key.replace("-", "_"), v))
+    if len(options) == len(value):
+        try:  # what the values say, alone and together (a load's name, element type within the family...)
+            MeshOptions(**dict(options))
+        except ParameterError as exc:
+            message = _one_line(exc)
+            key = next((k for k in value if message.startswith(k.replace("-", " "))), "")
+            chk.add(where, key, message)
     return tuple(options)
 
 
-#: Annotation words -> the TOML values that fit them.
-_TYPE_WORDS = {"float": "a number", "int": "an integer", "str": "a string", "bool": "true or false"}
+#: Type -> the TOML values that fit it (as a study's messages name them).
+_TYPE_WORDS = {float: "a number", int: "an integer", str: "a string", bool: "true or false"}
 
 
-def _annotation_types(annotation: str) -> set[str]:
-    """The kinds of value an annotation such as ``'float | None'`` admits (empty: anything)."""
-    words = {w.strip() for w in annotation.replace("Optional[", "").replace("]", "").split("|")}
-    words.discard("None")
-    if not words or not words <= set(_TYPE_WORDS):
-        return set()
-    return {_TYPE_WORDS[w] for w in words}
+def _mesh_kinds() -> dict[str, tuple[Any, ...]]:
+    """Study key (dashed) -> the types its MeshOptions field admits (None left out; empty: any value)."""
+    import dataclasses
+    import typing
+
+    from ..fea.options import MeshOptions
+
+    hints = typing.get_type_hints(MeshOptions)
+    kinds = {}
+    for f in dataclasses.fields(MeshOptions):
+        if f.name in _MESH_RESERVED:
+            continue
+        hint = hints[f.name]
+        members = typing.get_args(hint) if typing.get_origin(hint) in (typing.Union, types.UnionType) else (hint,)
+        kinds[f.name.replace("_", "-")] = tuple(m for m in members if m is not type(None))
+    return kinds
 
 
-def _has_type(value: Any, expected: set[str]) -> bool:
-    if isinstance(value, bool):
-        return "true or false" in expected
-    if isinstance(value, int):
-        return "an integer" in expected or "a number" in expected
-    if isinstance(value, float):
-        return "a number" in expected
-    return isinstance(value, str) and "a string" in expected
+def _kind_problem(value: Any, kinds: tuple[Any, ...]) -> str | None:
+    """Why ``value`` fits none of ``kinds`` (None: it fits, or the field's types are not a study's to check)."""
+    if any(isinstance(k, type) and isinstance(value, k) and not (k is int and isinstance(value, bool)) for k in kinds):
+        return None
+    if any(k is float for k in kinds) and isinstance(value, int) and not isinstance(value, bool):
+        return None  # TOML writes 1 for 1.0
+    # An enum is given by its name (a string); MeshOptions says which names it takes.
+    enums = any(isinstance(k, type) and issubclass(k, Enum) for k in kinds)
+    if enums and isinstance(value, str):
+        return None
+    words = {_TYPE_WORDS[k] for k in kinds if k in _TYPE_WORDS} | ({"a string"} if enums else set())
+    if not words:
+        return None  # e.g. a material: given in Python, checked by MeshOptions
+    return f"must be {' or '.join(sorted(words))}, got {_show(value)}"
 
 
 def _written(merged: Mapping[str, Any]) -> dict[str, Any]:

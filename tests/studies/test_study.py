@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import contextlib
-import inspect
+import dataclasses
 import io
 from pathlib import Path
 
 import pytest
 
-from knitcad.api import FabricModel
 from knitcad.cli import main
 from knitcad.cli.common import PARAM_FLAGS
 from knitcad.errors import StudyError
@@ -151,23 +150,41 @@ def test_the_keys_are_the_options_of_build() -> None:
     assert set(CASE_KEYS) == {"pattern", "pattern-file", *(f.lstrip("-") for f in PARAM_FLAGS.values())}
 
 
-def test_mesh_options_are_the_keyword_arguments_of_fabric_model_mesh() -> None:
-    """Whatever FabricModel.mesh takes (by keyword) a study may set, spelt with dashes.
+def test_mesh_options_are_the_fields_of_mesh_options() -> None:
+    """Whatever MeshOptions holds (FabricModel.mesh's overrides) a study may set, spelt with dashes.
 
     Except what the study sets itself (the solver: `run-ccx`, `ccx-timeout`,
     one thread per case) and the STEP file's path. Each option is given its
     default value, which must pass the study's checks.
     """
+    from knitcad.fea.options import MeshOptions
     from knitcad.studies.study import _MESH_RESERVED
 
-    defaults = {
-        n: p.default
-        for n, p in inspect.signature(FabricModel.mesh).parameters.items()
-        if p.kind is inspect.Parameter.KEYWORD_ONLY and n not in _MESH_RESERVED and p.default is not None
-    }
+    fields = {f.name: f for f in dataclasses.fields(MeshOptions) if f.name not in _MESH_RESERVED}
+    # The study file's keys, as they were when FabricModel.mesh spelt them out.
+    assert set(fields) == {"elements", "element_type", "order", "around", "element_size", "load", "strain",
+                           "friction", "material", "contact_stiffness", "displacement", "increment"}  # fmt: skip
+    defaults = {n: f.default for n, f in fields.items() if f.default not in (None, dataclasses.MISSING)}
     assert {"elements", "around", "strain"} <= set(defaults)
     # load's default depends on the fabric (small, or strain-xx for a periodic cell): None.
-    assert inspect.signature(FabricModel.mesh).parameters["load"].default is None
+    assert fields["load"].default is None
     study = load_study({"outputs": {"mesh": {n.replace("_", "-"): v for n, v in defaults.items()}}})
     assert study.outputs.mesh_options == defaults
     assert study.outputs.needs_solids
+
+
+@pytest.mark.parametrize(
+    ("mesh", "expected"),
+    [
+        ({"load": "free"}, "[outputs.mesh]: load: load must be one of small, tension-course, tension-wale, none, "),
+        ({"load": 3}, "[outputs.mesh]: load: must be a string, got 3"),
+        ({"around": 6}, "[outputs.mesh]: around: around must be a multiple of 4 and at least 8, got 6"),
+        ({"elements": "tet", "element-type": "C3D8"}, "[outputs.mesh]: element-type: element type C3D8 is not a tet"),
+        ({"increment": [0.1, 1.0]}, "[outputs.mesh]: increment: increment must be 4 positive numbers"),
+        ({"material": "steel"}, "[outputs.mesh]: material: material must be a Material or TransverselyIsotropic"),
+    ],
+)
+def test_mesh_values_are_checked_as_mesh_options_checks_them(mesh: dict, expected: str) -> None:
+    problems = _problems({"outputs": {"mesh": mesh}})
+    assert len(problems) == 1, problems
+    assert problems[0].startswith(expected), problems[0]

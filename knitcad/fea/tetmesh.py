@@ -1,8 +1,8 @@
 """Tetrahedral volume mesh of the yarn solids of a STEP file (gmsh).
 
-:func:`mesh_step` imports a STEP file holding one closed solid per knitted
+:func:`tet_mesh_step` imports a STEP file holding one closed solid per knitted
 course (``course_00`` = bottom course), meshes every solid with tetrahedra
-(C3D4 or C3D10) and returns a :class:`VolumeMesh`: the nodes, per course the
+(C3D4 or C3D10) and returns a :class:`TetMesh`: the nodes, per course the
 elements, the outer surface, the element faces on that surface (for ABAQUS
 ``*SURFACE, TYPE=ELEMENT``), the node sets of the two planar end caps and the
 minimum scaled Jacobian.
@@ -14,8 +14,8 @@ or a timeout raises :class:`~knitcad.errors.MeshError` naming the stage
 
 Conventions
 -----------
-- Node indices everywhere in :class:`VolumeMesh` are **0-based indices into**
-  ``VolumeMesh.nodes`` (not gmsh tags); the ABAQUS writer adds 1.
+- Node indices everywhere in :class:`TetMesh` are **0-based indices into**
+  ``TetMesh.nodes`` (not gmsh tags); the ABAQUS writer adds 1.
 - Element connectivity is in **ABAQUS/CalculiX node order**. For C3D4 that is
   gmsh's order; for C3D10 gmsh's last two mid-side nodes are swapped
   (gmsh: 8 = edge 2-3, 9 = edge 1-3; ABAQUS: 9 = edge 2-4, 10 = edge 3-4,
@@ -32,7 +32,8 @@ Conventions
   starting with it followed by a non-word character (``course_00.1``),
   matches. Without usable labels, solids are taken in file order.
 
-This module imports only gmsh, numpy and scipy (no CAD kernel).
+gmsh itself is imported only in the child (:mod:`knitcad.fea.gmsh_worker`);
+this module needs numpy alone. :mod:`knitcad.fea.touching` finds the courses that touch.
 """
 
 from __future__ import annotations
@@ -45,7 +46,6 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import traceback
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,33 +53,19 @@ from typing import Any
 
 import numpy as np
 
-from .._types import FloatArray
 from ..errors import MeshError, ParameterError
 from ..geometry.centreline import course_name
-from ..params import FabricParams
 from .courses import CourseMeshes
+from .faces import TET_FACES
 
-__all__ = [
-    "CourseMesh",
-    "VolumeMesh",
-    "mesh_step",
-    "find_touching_pairs",
-    "surface_gap",
-    "TET_FACES",
-]
+__all__ = ["TetCourseMesh", "TetMesh", "tet_mesh_step"]
 
-#: Corner nodes (0-based) of the four faces of a tetrahedron, ABAQUS S1..S4.
-TET_FACES = np.array([[0, 1, 2], [0, 3, 1], [1, 3, 2], [2, 3, 0]], dtype=np.int64)
-
-# gmsh element type ids
-_GMSH_TET = {1: 4, 2: 11}
-_GMSH_TRI = {1: 2, 2: 9}
 # gmsh tet10 node i -> ABAQUS C3D10 position: swap the last two mid-side nodes.
 _TET10_GMSH_TO_ABAQUS = np.array([0, 1, 2, 3, 4, 5, 6, 7, 9, 8], dtype=np.int64)
 
 
 @dataclass(frozen=True, eq=False)
-class CourseMesh:
+class TetCourseMesh:
     """The mesh of one yarn (one course).
 
     Attributes
@@ -87,7 +73,7 @@ class CourseMesh:
     name
         Course name, e.g. ``"course_00"``.
     index
-        Position in :attr:`VolumeMesh.courses`.
+        Position in :attr:`TetMesh.courses`.
     volume_tag
         gmsh/OCC tag of the solid the course came from.
     elements
@@ -146,11 +132,11 @@ class CourseMesh:
 
 
 @dataclass(frozen=True, eq=False)
-class VolumeMesh(CourseMeshes[CourseMesh]):
+class TetMesh(CourseMeshes[TetCourseMesh]):
     """Tetrahedral mesh of all yarns; see the module docstring for conventions."""
 
     nodes: np.ndarray
-    courses: tuple[CourseMesh, ...]
+    courses: tuple[TetCourseMesh, ...]
     order: int
     element_size: float
     min_scaled_jacobian: float
@@ -162,159 +148,6 @@ class VolumeMesh(CourseMeshes[CourseMesh]):
     def element_type(self) -> str:
         """ABAQUS element type: ``"C3D4"`` (order 1) or ``"C3D10"`` (order 2)."""
         return "C3D4" if self.order == 1 else "C3D10"
-
-
-# --------------------------------------------------------------------------
-# child process: everything that touches gmsh
-# --------------------------------------------------------------------------
-
-
-def _set_stage(outdir: str, stage: str) -> None:
-    with open(os.path.join(outdir, "stage"), "w") as f:
-        f.write(stage)
-
-
-def _is_planar(gmsh: Any, tag: int) -> bool:
-    """Planarity by sampling normals and points over the face's parameter box."""
-    try:
-        (umin, vmin), (umax, vmax) = gmsh.model.getParametrizationBounds(2, tag)
-    except Exception:
-        return False
-    us = np.linspace(umin, umax, 5)[1:-1]
-    vs = np.linspace(vmin, vmax, 5)[1:-1]
-    params = np.array([[u, v] for u in us for v in vs]).ravel()
-    normals = np.asarray(gmsh.model.getNormal(tag, params)).reshape(-1, 3)
-    points = np.asarray(gmsh.model.getValue(2, tag, params)).reshape(-1, 3)
-    n0 = normals[0] / max(np.linalg.norm(normals[0]), 1e-300)
-    if np.any(np.abs(normals @ n0) < 1.0 - 1e-9):
-        return False
-    size = max(float(np.ptp(points, axis=0).max()), 1e-12)
-    return bool(np.all(np.abs((points - points[0]) @ n0) < 1e-7 * size))
-
-
-def _gmsh_worker(step_path: str, outdir: str, opts: dict) -> None:
-    """Import, mesh and dump raw arrays to ``outdir/raw.npz`` + ``meta.json``."""
-    stage = "start"
-    log: list[str] = []
-    try:
-        import gmsh
-
-        gmsh.initialize(readConfigFiles=False, interruptible=False)
-        try:
-            gmsh.option.setNumber("General.Terminal", 0)
-            gmsh.option.setNumber("General.NumThreads", int(opts["threads"]))
-            gmsh.logger.start()
-
-            stage = "import"
-            _set_stage(outdir, stage)
-            dimtags = gmsh.model.occ.importShapes(step_path)
-            gmsh.model.occ.synchronize()
-
-            stage = "volumes"
-            _set_stage(outdir, stage)
-            volumes = [t for d, t in gmsh.model.getEntities(3)]
-            if not volumes:
-                raise RuntimeError(f"no solid in the STEP file (imported {len(dimtags)} entities)")
-            labels = [gmsh.model.getEntityName(3, t) for t in volumes]
-
-            stage = "caps"
-            _set_stage(outdir, stage)
-            caps: list[list[int]] = []
-            cap_info: list[list[dict]] = []
-            for vol in volumes:
-                faces = [t for d, t in gmsh.model.getBoundary([(3, vol)], oriented=False)]
-                planar = [f for f in faces if gmsh.model.getType(2, f) == "Plane"]
-                if len(planar) != 2:
-                    planar = [f for f in faces if _is_planar(gmsh, f)]
-                info = []
-                for f in planar:
-                    area = gmsh.model.occ.getMass(2, f)
-                    centre = gmsh.model.occ.getCenterOfMass(2, f)
-                    uv = gmsh.model.getParametrization(2, f, list(centre))
-                    normal = gmsh.model.getNormal(f, list(uv))
-                    info.append({"tag": f, "area": area, "centre": list(centre), "normal": list(normal)})
-                caps.append(planar)
-                cap_info.append(info)
-                if len(planar) != 2:
-                    raise RuntimeError(
-                        f"solid {vol} ({labels[volumes.index(vol)] or 'unnamed'}) has "
-                        f"{len(planar)} planar faces, expected exactly 2 end caps "
-                        f"(of {len(faces)} faces)"
-                    )
-
-            stage = "mesh"
-            _set_stage(outdir, stage)
-            h = float(opts["element_size"])
-            gmsh.option.setNumber("Mesh.MeshSizeMax", h)
-            gmsh.option.setNumber("Mesh.MeshSizeMin", h * float(opts["min_size_factor"]))
-            gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
-            gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 1)
-            gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", int(opts["curvature_points"]))
-            gmsh.option.setNumber("Mesh.ElementOrder", int(opts["order"]))
-            gmsh.option.setNumber("Mesh.SecondOrderLinear", 0)
-            if int(opts["order"]) == 2:
-                gmsh.option.setNumber("Mesh.HighOrderOptimize", 2)
-            gmsh.option.setNumber("Mesh.Optimize", 1)
-            gmsh.model.mesh.generate(3)
-
-            stage = "quality"
-            _set_stage(outdir, stage)
-            tet_type = _GMSH_TET[int(opts["order"])]
-            tri_type = _GMSH_TRI[int(opts["order"])]
-            arrays: dict[str, np.ndarray] = {}
-            vol_meta = []
-            for k, vol in enumerate(volumes):
-                etags, enodes = gmsh.model.mesh.getElementsByType(tet_type, vol)
-                etags = np.asarray(etags, dtype=np.int64)
-                if etags.size == 0:
-                    raise RuntimeError(f"solid {vol} got no tetrahedra")
-                q = np.asarray(gmsh.model.mesh.getElementQualities(list(etags), "minSJ"))
-                arrays[f"tet{k}"] = np.asarray(enodes, dtype=np.int64).reshape(etags.size, -1)
-                arrays[f"q{k}"] = q
-                arrays[f"sicn{k}"] = np.asarray(gmsh.model.mesh.getElementQualities(list(etags), "minSICN"))
-                tris = []
-                for _, s in gmsh.model.getBoundary([(3, vol)], oriented=False):
-                    _, tn = gmsh.model.mesh.getElementsByType(tri_type, s)
-                    tris.append(np.asarray(tn, dtype=np.int64))
-                npt = 3 if int(opts["order"]) == 1 else 6
-                arrays[f"tri{k}"] = np.concatenate(tris).reshape(-1, npt)
-                for c, f in enumerate(caps[k]):
-                    ntags, _, _ = gmsh.model.mesh.getNodes(2, f, includeBoundary=True)
-                    arrays[f"cap{k}_{c}"] = np.asarray(ntags, dtype=np.int64)
-                vol_meta.append({"tag": vol, "label": labels[k], "caps": cap_info[k]})
-
-            stage = "extract"
-            _set_stage(outdir, stage)
-            ntags, coords, _ = gmsh.model.mesh.getNodes()
-            arrays["node_tags"] = np.asarray(ntags, dtype=np.int64)
-            arrays["node_coords"] = np.asarray(coords, dtype=float).reshape(-1, 3)
-            np.savez(os.path.join(outdir, "raw.npz"), **arrays)  # type: ignore[arg-type]
-            with open(os.path.join(outdir, "meta.json"), "w") as f:
-                json.dump({"volumes": vol_meta}, f)
-            _set_stage(outdir, "done")
-        finally:
-            try:
-                log = list(gmsh.logger.get())[-20:]
-            except Exception:
-                pass
-            gmsh.finalize()
-    except BaseException as exc:  # report everything, including gmsh's own exceptions
-        with open(os.path.join(outdir, "error.json"), "w") as f:
-            json.dump(
-                {
-                    "stage": stage,
-                    "message": f"{type(exc).__name__}: {exc}",
-                    "traceback": traceback.format_exc()[-2000:],
-                    "log": log,
-                },
-                f,
-            )
-        raise SystemExit(1) from exc
-
-
-# --------------------------------------------------------------------------
-# parent process
-# --------------------------------------------------------------------------
 
 
 def _match_courses(labels: list[str], course_names: list[str] | None) -> list[tuple[str, int]]:
@@ -373,13 +206,13 @@ def _signed_volumes(nodes: np.ndarray, tets: np.ndarray) -> np.ndarray:
 
 _WORKER_CODE = (
     "import json, sys\n"
-    "from knitcad.fea.mesh import _gmsh_worker\n"
-    "_gmsh_worker(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))\n"
+    "from knitcad.fea.gmsh_worker import gmsh_worker\n"
+    "gmsh_worker(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))\n"
 )
 
 
 def _run_worker(step_path: str, outdir: str, opts: dict, timeout: float) -> None:
-    """Run :func:`_gmsh_worker` in a fresh interpreter, killed after ``timeout``.
+    """Run :func:`~knitcad.fea.gmsh_worker.gmsh_worker` in a fresh interpreter, killed after ``timeout``.
 
     A plain subprocess (not ``multiprocessing``) so callers need no
     ``if __name__ == "__main__"`` guard and a hung or crashed gmsh never
@@ -433,7 +266,7 @@ def _run_worker(step_path: str, outdir: str, opts: dict, timeout: float) -> None
         )
 
 
-def mesh_step(
+def tet_mesh_step(
     step_path: str | os.PathLike,
     *,
     element_size: float,
@@ -444,7 +277,7 @@ def mesh_step(
     threads: int = 1,
     min_size_factor: float = 0.25,
     curvature_points: int = 0,
-) -> VolumeMesh:
+) -> TetMesh:
     """Tetrahedral mesh of every yarn solid in a STEP file.
 
     Parameters
@@ -516,7 +349,7 @@ def _assemble(
     opts: dict[str, Any],
     source: str,
     yarn_radius: float | None,
-) -> VolumeMesh:
+) -> TetMesh:
     vols = meta["volumes"]
     order = opts["order"]
     matched = _match_courses([v["label"] for v in vols], names)
@@ -579,7 +412,7 @@ def _assemble(
                         f"expected pi R^2 = {target:.4g} for R = {yarn_radius:g}"
                     )
         courses.append(
-            CourseMesh(
+            TetCourseMesh(
                 name=name,
                 index=ci,
                 volume_tag=int(v["tag"]),
@@ -594,7 +427,7 @@ def _assemble(
                 min_sicn=min_sicn,
             )
         )
-    return VolumeMesh(
+    return TetMesh(
         nodes=nodes,
         courses=tuple(courses),
         order=order,
@@ -604,115 +437,3 @@ def _assemble(
         source=source,
         stats={"n_nodes": int(nodes.shape[0]), "n_elements": sum(c.n_elements for c in courses)},
     )
-
-
-# --------------------------------------------------------------------------
-# touching pairs
-# --------------------------------------------------------------------------
-
-
-def _closest_point_distance(p: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray) -> FloatArray:
-    """Distance from points p to triangles (a, b, c), row by row (Ericson 5.1.5)."""
-    ab, ac, ap = b - a, c - a, p - a
-    d1 = np.einsum("ij,ij->i", ab, ap)
-    d2 = np.einsum("ij,ij->i", ac, ap)
-    bp = p - b
-    d3 = np.einsum("ij,ij->i", ab, bp)
-    d4 = np.einsum("ij,ij->i", ac, bp)
-    cp = p - c
-    d5 = np.einsum("ij,ij->i", ab, cp)
-    d6 = np.einsum("ij,ij->i", ac, cp)
-    va = d3 * d6 - d5 * d4
-    vb = d5 * d2 - d1 * d6
-    vc = d1 * d4 - d3 * d2
-    denom = va + vb + vc
-    denom = np.where(np.abs(denom) < 1e-300, 1e-300, denom)
-    v = vb / denom
-    w = vc / denom
-    q = a + ab * v[:, None] + ac * w[:, None]  # interior
-    # edge regions
-    with np.errstate(divide="ignore", invalid="ignore"):
-        m = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
-        t = d1 / (d1 - d3)
-        q[m] = (a + ab * t[:, None])[m]
-        m = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
-        t = d2 / (d2 - d6)
-        q[m] = (a + ac * t[:, None])[m]
-        m = (va <= 0) & ((d4 - d3) >= 0) & ((d5 - d6) >= 0)
-        t = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        q[m] = (b + (c - b) * t[:, None])[m]
-    # vertex regions
-    m = (d1 <= 0) & (d2 <= 0)
-    q[m] = a[m]
-    m = (d3 >= 0) & (d4 <= d3)
-    q[m] = b[m]
-    m = (d6 >= 0) & (d5 <= d6)
-    q[m] = c[m]
-    return np.linalg.norm(p - q, axis=1)
-
-
-def _one_way_gap(mesh: VolumeMesh, ca: CourseMesh, cb: CourseMesh, reach: float) -> float:
-    from scipy.spatial import cKDTree
-
-    pa = mesh.nodes[ca.surface_nodes]
-    tri = cb.surface_triangles[:, :3]
-    A, B, C = (mesh.nodes[tri[:, i]] for i in range(3))
-    cent = (A + B + C) / 3.0
-    lo, hi = cent.min(axis=0) - reach, cent.max(axis=0) + reach
-    inbox = np.all((pa >= lo) & (pa <= hi), axis=1)
-    pa = pa[inbox]
-    if pa.size == 0:
-        return math.inf
-    tree = cKDTree(cent)
-    edge = np.linalg.norm(B - A, axis=1).max() if len(A) else 0.0
-    r = reach + edge
-    lists = tree.query_ball_point(pa, r)
-    ip = np.repeat(np.arange(len(pa)), [len(lst) for lst in lists])
-    it = np.fromiter((t for lst in lists for t in lst), dtype=np.int64, count=ip.size)
-    if ip.size == 0:
-        return math.inf
-    d = _closest_point_distance(pa[ip], A[it], B[it], C[it])
-    return float(d.min())
-
-
-def surface_gap(mesh: VolumeMesh, a: int | str, b: int | str, *, reach: float | None = None) -> float:
-    """Smallest distance between the meshed surfaces of two courses.
-
-    Measured from the surface nodes of each to the surface triangles of the
-    other (both ways), so it is the B-rep gap plus at most the faceting error
-    (chord sag ~ h^2 / 8R) and the node spacing effect. Surfaces farther
-    apart than about ``reach`` (default 2 * element_size) give ``inf`` or a
-    value above ``reach``.
-    """
-    ca, cb = mesh.course(a), mesh.course(b)
-    reach = 2.0 * mesh.element_size if reach is None else float(reach)
-    return min(_one_way_gap(mesh, ca, cb, reach), _one_way_gap(mesh, cb, ca, reach))
-
-
-def find_touching_pairs(
-    mesh: VolumeMesh, *, gap: float = FabricParams().contact_gap, tolerance: float | None = None
-) -> list[tuple[int, int]]:
-    """Pairs ``(i, j)``, ``i < j`` (course indices) of yarns whose surfaces touch.
-
-    Two yarns touch if :func:`surface_gap` <= ``tolerance``, default
-    ``gap + 0.3 * element_size``: a node of one yarn lies up to about
-    ``h^2 / 4R`` off the other's faceted surface even at a perfect contact, so
-    ``gap + 0.1 h`` would miss contacts whose nearest nodes fall between
-    facets. Callers that know the designed contacts should pass them to the
-    deck writer instead.
-    """
-    tol = gap + 0.3 * mesh.element_size if tolerance is None else float(tolerance)
-    boxes = []
-    for c in mesh.courses:
-        p = mesh.nodes[c.surface_nodes]
-        boxes.append((p.min(axis=0) - tol, p.max(axis=0) + tol))
-    pairs = []
-    n = len(mesh.courses)
-    for i in range(n):
-        for j in range(i + 1, n):
-            (lo1, hi1), (lo2, hi2) = boxes[i], boxes[j]
-            if np.any(hi1 < lo2) or np.any(hi2 < lo1):
-                continue
-            if surface_gap(mesh, i, j, reach=tol) <= tol:
-                pairs.append((i, j))
-    return pairs
