@@ -61,6 +61,12 @@ def periodic_cells(jersey_cell) -> dict[str, knitcad.FabricModel]:
     return {p: jersey_cell if p == "jersey:1x1" else knitcad.build(p, periodic=True) for p in PERIODIC_CELLS}
 
 
+@pytest.fixture(params=PERIODIC_CELLS)
+def periodic_pattern(request) -> str:
+    """Each acceptance cell's pattern in turn (a key of ``periodic_cells``)."""
+    return request.param
+
+
 # --------------------------------------------------------------------------
 # CadQuery tubes (tests only)
 # --------------------------------------------------------------------------

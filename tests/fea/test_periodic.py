@@ -18,8 +18,6 @@ from knitcad.params import FabricParams
 from knitcad.solve.periodic_box import centreline_pieces
 
 R = FabricParams().yarn_radius
-#: The periodic acceptance cells (as conftest.PERIODIC_CELLS builds them).
-PERIODIC_CELLS = ["jersey:1x1", "jersey:2x2", "rib1x1:2x1", "seed:2x2"]
 
 
 def _cut_face_nodes(mesh, box, tol: float) -> dict[str, np.ndarray]:
@@ -37,10 +35,11 @@ def _piece_volume(mesh, course) -> float:
     return float(det @ w) if det.ndim == 1 else float((det * w).sum())
 
 
-@pytest.mark.parametrize("pattern", PERIODIC_CELLS)
 @pytest.mark.parametrize("element_type", ["C3D20R", "C3D8"])
-def test_every_cut_face_node_has_its_partner_one_period_on(periodic_cells, pattern: str, element_type: str) -> None:
-    cell = periodic_cells[pattern]
+def test_every_cut_face_node_has_its_partner_one_period_on(
+    periodic_cells, periodic_pattern: str, element_type: str
+) -> None:
+    cell = periodic_cells[periodic_pattern]
     box = cell.box.box
     mesh = mesh_periodic_cell(cell.yarns, box, R, HexSettings(element_type=element_type))
     pairs = mesh.periodic
