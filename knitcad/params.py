@@ -41,7 +41,7 @@ class FabricParams:
         default radius) is far below any FEA element size, yet positive, so
         two touching B-rep tubes share no volume and a boolean common between
         them is empty rather than a numerically fragile tangency. The FEA deck
-        closes it at the start (``ADJUST``, see :mod:`knitcad.fea.abaqus`).
+        closes it at the start (``ADJUST``, see :mod:`knitcad.fea.contact`).
 
     Raises
     ------

@@ -42,7 +42,7 @@ def _load() -> float:
 
 def cantilever(_: argparse.Namespace) -> None:
     from knitcad.cad import make_yarn_solids, write_step
-    from knitcad.fea.mesh import mesh_step
+    from knitcad.fea.tetmesh import tet_mesh_step
 
     R = knitcad.FabricParams().yarn_radius
     L = 40 * R
@@ -53,7 +53,7 @@ def cantilever(_: argparse.Namespace) -> None:
         path = straight_yarn(L)
         step = write_step(make_yarn_solids([path], R, check_curvature=False), Path(tmp) / "tube.step")
         for order, size in ((1, 0.5), (2, 0.5), (2, 0.75), (2, 1.0)):
-            vm = mesh_step(step, element_size=size * R, order=order, course_names=["course_00"])
+            vm = tet_mesh_step(step, element_size=size * R, order=order, course_names=["course_00"])
             r = run_cantilever(vm, Path(tmp) / f"tet{order}_{size}", length=L, radius=R)
             rows.append((f"{vm.element_type} size {size:g}R", vm, r))
         for label, mesh, r in rows:
@@ -114,12 +114,13 @@ def gaps(args: argparse.Namespace) -> None:
     from scipy.optimize import minimize
     from scipy.spatial import cKDTree
 
-    from knitcad.fea.hexmesh import SweepSettings, mesh_centrelines
+    from knitcad.fea.hexmesh import mesh_centrelines
     from knitcad.fea.hexquality import HEX20_FACES
+    from knitcad.fea.hexsettings import HexSettings
 
     f = knitcad.build(args.pattern)
     R = f.params.yarn_radius
-    m = mesh_centrelines(f.centrelines, R, SweepSettings(element_size=args.element_size))
+    m = mesh_centrelines(f.centrelines, R, HexSettings(element_size=args.element_size))
     g = np.linspace(-1, 1, 9)
     grid = [(a, b) for a in g for b in g]
     out: list[float] = []

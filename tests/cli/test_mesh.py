@@ -1,4 +1,4 @@
-"""The ``knitcad mesh`` tests, until they move to tests/cli/test_mesh.py."""
+"""``knitcad mesh``: options refused with exit 2 before anything is built, the deck and its report, a run cut short."""
 
 from __future__ import annotations
 
@@ -42,6 +42,34 @@ def test_mesh_bad_options(bad, tmp_path, capsys, error_line):
 def test_mesh_run_ccx_with_load_none_says_why(tmp_path, capsys, error_line):
     assert main(["mesh", "jersey:2x2", "--out", str(tmp_path / "m"), "--run-ccx", "--load", "none"]) == 2
     assert "nothing to solve" in error_line(capsys.readouterr().err)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--load", "strain-yy"], "--load strain-yy is a periodic cell's load case: add --periodic"),
+        (["--periodic", "--load", "small"], "--load small does not combine with --periodic: a periodic cell takes "
+                                            "strain-xx, strain-yy, strain-xy or none"),
+        (["--periodic", "--elements", "tet"], "--periodic meshes hexahedra only: drop --elements tet"),
+    ],
+)  # fmt: skip
+def test_mesh_load_and_fabric_kind_words(argv, message, tmp_path, capsys, error_line):
+    """The command line's words of the one load rule (knitcad.loads.check_load), exit 2, nothing written."""
+    out = tmp_path / "m"
+    assert main(["mesh", "k", *argv, "--out", str(out)]) == 2
+    assert error_line(capsys.readouterr().err) == f"knitcad: error: {message}"
+    assert not out.exists()
+
+
+def test_mesh_load_choices_are_the_deck_loads(capsys):
+    assert main(["mesh", "--help"]) == 0
+    text = "".join(capsys.readouterr().out.split())  # argparse wraps at the terminal's width
+    assert "--load{small,tension-course,tension-wale,none,strain-xx,strain-yy,strain-xy}" in text
+
+
+# --------------------------------------------------------------------------
+# the deck (a second build; the CalculiX run is cut short on purpose)
+# --------------------------------------------------------------------------
 
 
 @pytest.mark.slow
