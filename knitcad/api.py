@@ -367,6 +367,16 @@ class FabricModel:
         """Write ``yarns.json`` (:mod:`knitcad.io.yarns_json`) and return its path."""
         return write_yarns_json(path, self.yarns, box=self.box.box if self.periodic else None)
 
+    def write_html(self, path: str | Path) -> Path:
+        """Write ``fabric.html``, the self-contained 3D page (:func:`knitcad.io.viewer.write_html`), and return its path."""
+        from .io.viewer import write_html
+
+        t0 = time.perf_counter()
+        box = self.box.box if self.periodic else None
+        out = write_html(path, self.yarns, box=box, title=self.pattern.label())
+        self.timings["html"] = time.perf_counter() - t0
+        return out
+
     def render_preview(self, path: str | Path) -> Path:
         """Render ``preview.png`` (:func:`knitcad.io.preview.render_preview`) and return its path."""
         from .io.preview import preview_title, render_preview

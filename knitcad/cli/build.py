@@ -58,8 +58,8 @@ def register(sub: Any, shared: SharedOptions) -> None:
         default=",".join(DEFAULT_FORMATS),
         metavar="LIST",
         help=f"comma-separated subset of {','.join(FORMATS)} (default: {','.join(DEFAULT_FORMATS)}); glb is "
-        "binary glTF for 3D viewers (one closed mesh per course, metres); report.json and preview.png are "
-        "always written",
+        "binary glTF for 3D viewers (one closed mesh per course, metres); html is fabric.html, a 3D page any "
+        "browser opens offline (see 'knitcad view'); report.json and preview.png are always written",
     )
     b.add_argument(
         "--no-check",

@@ -1,4 +1,4 @@
-"""``knitcad preview``: preview.png of a pattern's centrelines, without CAD."""
+"""``knitcad preview``: preview.png (and, with ``--html``, the 3D page) of a pattern's centrelines, without CAD."""
 
 from __future__ import annotations
 
@@ -27,6 +27,12 @@ def register(sub: Any, shared: SharedOptions) -> None:
         epilog=shared.epilog,
     )
     pv.add_argument("--out", "-o", default="preview.png", metavar="FILE", help="output PNG (default ./preview.png)")
+    pv.add_argument(
+        "--html",
+        default=None,
+        metavar="FILE",
+        help="also write the fabric's self-contained 3D page to FILE (a folder: FILE/fabric.html)",
+    )
     pv.set_defaults(func=run)
 
 
@@ -35,14 +41,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     quiet = getattr(args, "quiet", False)
     params = params_from(args)
     pattern = pattern_from(args)
-    target = Path(args.out)
-    if target.is_dir():
-        target = target / "preview.png"
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise UsageError(f"cannot write {target}: directory {parent} does not exist")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise UsageError(f"cannot write {target}: directory {parent} is not writable")
+    target = _writable(Path(args.out), "preview.png")
+    page = _writable(Path(args.html), "fabric.html") if args.html else None
     check_workers(args)
     check_size(args, pattern, (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.PREVIEW))
     progress = ProgressPrinter(err, quiet=quiet)
@@ -50,8 +50,23 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         fabric = build_from(args, pattern, params, progress, pool)
         progress("preview", 0, 1)
         fabric.render_preview(target)
+        if page is not None:
+            fabric.write_html(page)
         progress("preview", 1, 1)
     if not quiet:
-        print(f"knitcad preview: pattern {pattern.to_string()}: wrote {target}", file=out)
+        wrote = f"{target} and {page}" if page is not None else f"{target}"
+        print(f"knitcad preview: pattern {pattern.to_string()}: wrote {wrote}", file=out)
         print("  " + gap_summary({"contacts": [c.as_dict() for c in fabric.geometry.contacts]}), file=out)
     return 0
+
+
+def _writable(target: Path, name: str) -> Path:
+    """``target`` (or ``target/name`` for a folder), checked writable before any work starts."""
+    if target.is_dir():
+        target = target / name
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"cannot write {target}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"cannot write {target}: directory {parent} is not writable")
+    return target

@@ -25,6 +25,7 @@ FORMAT_WRITERS: dict[str, tuple[str, Callable[[FabricModel, Path], Any]]] = {
     "iges": ("fabric.iges", lambda model, path: model.export_iges(path)),
     "json": ("yarns.json", lambda model, path: model.write_yarns_json(path)),
     "glb": ("fabric.glb", lambda model, path: model.export_glb(path)),
+    "html": ("fabric.html", lambda model, path: model.write_html(path)),
 }
 #: Every format, in the order the files are written.
 FORMATS = tuple(FORMAT_WRITERS)
