@@ -306,18 +306,15 @@ def page_data(
         if c.periodic != centrelines.periodic or (s.box is None) != (all_states[0].box is None):
             raise UsageError("every state of the page must be periodic (with a box) or not, as the first")
     p = centrelines.params
-    state_blocks = [
-        {"label": s.text, "strain": float(s.strain), "views": _views(s.centrelines, s.box)}
-        for s in all_states
+    state_blocks: list[dict[str, Any]] = [
+        {"label": s.text, "strain": float(s.strain), "views": _views(s.centrelines, s.box)} for s in all_states
     ]
-    keys = list(state_blocks[0]["views"])
-    views = []
-    for k in keys:
-        n = len(state_blocks[0]["views"][k]["tubes"])
-        views.append({"key": k, "label": f"{_VIEW_LABELS[k]} ({n} tubes)"})
+    first: dict[str, dict[str, Any]] = state_blocks[0]["views"]
+    views = [{"key": k, "label": f"{_VIEW_LABELS[k]} ({len(v['tubes'])} tubes)"} for k, v in first.items()]
     periodic = None
+    box0 = all_states[0].box
     if centrelines.periods is not None:
-        periodic = {"periods": centrelines.periods.as_dict(), "box": box.as_dict() if box is not None else None}
+        periodic = {"periods": centrelines.periods.as_dict(), "box": box0.as_dict() if box0 is not None else None}
     label = title if title is not None else centrelines.pattern.label()
     if centrelines.periodic:
         label += ", periodic cell"
@@ -396,9 +393,7 @@ def write_html(
     Path
         ``path``.
     """
-    text = page_html(
-        page_data(fabric_centrelines, box=box, states=states, title=title, max_triangles=max_triangles)
-    )
+    text = page_html(page_data(fabric_centrelines, box=box, states=states, title=title, max_triangles=max_triangles))
 
     def write(tmp: Path) -> None:
         tmp.write_text(text, encoding="utf-8")

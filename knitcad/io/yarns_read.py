@@ -131,4 +131,3 @@ def yarns_from_document(doc: Any) -> YarnsFile:
         raise UsageError(f"{len(courses)} courses for a pattern of {pattern.n_rows} rows")
     fabric = FabricCentrelines(pattern=pattern, params=params, courses=tuple(courses), periods=periods)
     return YarnsFile(centrelines=fabric, box=box)
-

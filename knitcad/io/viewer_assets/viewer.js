@@ -2,7 +2,7 @@
  *
  * Classic script (no modules: the page runs from file://). Needs the three.js
  * bundle (window.KNITCAD_THREE) loaded before it and the JSON data block
- * <script type="application/json" id="knitcad-data">, whose layout is
+ * (the script element of type application/json, id "knitcad-data"), whose layout is
  * documented in knitcad/io/viewer.py (page_data).
  *
  * Geometry: every tube is swept along the cubic Bezier segments of the data
@@ -287,43 +287,64 @@
   const viewKeys = data.views.map((v) => v.key);
 
   const canvasBox = document.getElementById("model");
-  const renderer = new T.WebGLRenderer({ antialias: data.antialias !== false, preserveDrawingBuffer: true });
-  renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+  // No multisampling: at rest the page draws at twice the screen's resolution
+  // (the browser filters it down), and while the view moves at the fraction
+  // of it that keeps the frame rate up (see frame()).
+  const renderer = new T.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
+  const DPR = window.devicePixelRatio || 1;
+  const REST_RATIO = Math.min(2 * DPR, 3);
+  renderer.setPixelRatio(REST_RATIO);
   renderer.localClippingEnabled = true;
   renderer.setClearColor(0xffffff, 1);
   canvasBox.appendChild(renderer.domElement);
 
   const scene = new T.Scene();
   const camera = new T.OrthographicCamera(-1, 1, 1, -1, -1e5, 1e5);
-  scene.add(new T.AmbientLight(0xffffff, 0.55));
-  const keyLight = new T.DirectionalLight(0xffffff, 1.6);
-  // Lights ride with the camera (their targets too): the key light from the
-  // upper left, toward the viewer, whichever way the fabric is turned.
-  keyLight.position.set(-0.35, 0.55, 1.0);
-  camera.add(keyLight, keyLight.target);
-  const fill = new T.DirectionalLight(0xffffff, 0.45);
-  fill.position.set(0.4, -0.3, 0.6);
-  camera.add(fill, fill.target);
   scene.add(camera);
   const controls = new T.OrbitControls(camera, renderer.domElement);
   controls.enableDamping = false;
   controls.zoomToCursor = true;
   controls.screenSpacePanning = true;
 
-  /* Materials by palette colour, plain and clipped (cell view) variants. */
+  /* The tubes' shading: Lambert per vertex (Gouraud) from two lights that
+   * ride with the camera, on the palette's sRGB colour as the preview shades
+   * it (colour x (ambient + diffuse)). Per vertex, so the fragment shader
+   * only writes a colour: software WebGL is bound by its fragments. */
+  const SHADE_VERTEX = `
+    uniform vec3 colour;
+    varying vec3 vColour;
+    #include <clipping_planes_pars_vertex>
+    void main() {
+      vec4 mvPosition = modelViewMatrix * vec4(position, 1.0);
+      vec3 n = normalize(normalMatrix * normal);
+      float key = max(dot(n, normalize(vec3(-0.35, 0.55, 1.0))), 0.0);
+      float fill = max(dot(n, normalize(vec3(0.4, -0.3, 0.6))), 0.0);
+      vColour = min(colour * (0.30 + 0.62 * key + 0.16 * fill), vec3(1.0));
+      gl_Position = projectionMatrix * mvPosition;
+      #include <clipping_planes_vertex>
+    }`;
+  const SHADE_FRAGMENT = `
+    varying vec3 vColour;
+    #include <clipping_planes_pars_fragment>
+    void main() {
+      #include <clipping_planes_fragment>
+      gl_FragColor = vec4(vColour, 1.0);
+    }`;
+
+  /* Materials by palette colour: the tube, and for a cut view its inside,
+   * seen through the cut as the flat section of the solid (a darker shade). */
   const materials = new Map();
   function material(colour, clip, back) {
     const key = colour + "/" + (clip ? "c" : "") + (back ? "b" : "");
     if (!materials.has(key)) {
       const rgb = palette[colour % palette.length];
-      const c = new T.Color().setRGB(rgb[0], rgb[1], rgb[2], T.SRGBColorSpace);
-      let mat;
-      if (back) {
-        // Seen through a cut: the flat section of the solid, a darker shade.
-        mat = new T.MeshBasicMaterial({ color: c.clone().multiplyScalar(0.55), side: T.BackSide });
-      } else {
-        mat = new T.MeshLambertMaterial({ color: c, side: T.FrontSide });
-      }
+      const mat = new T.ShaderMaterial({
+        uniforms: { colour: { value: new T.Vector3(rgb[0], rgb[1], rgb[2]).multiplyScalar(back ? 0.55 : 1.0) } },
+        vertexShader: back ? SHADE_VERTEX.replace("0.30 + 0.62 * key + 0.16 * fill", "1.0") : SHADE_VERTEX,
+        fragmentShader: SHADE_FRAGMENT,
+        side: back ? T.BackSide : T.FrontSide,
+        clipping: !!clip,
+      });
       if (clip) mat.clippingPlanes = clip;
       materials.set(key, mat);
     }
@@ -644,11 +665,24 @@
     const part = { segments: k1 - k0, control: tube.control.subarray(9 * k0, 9 * k1 + 3) };
     reference(part, null, [0, 0, 0], [0, 0, 0], []);
     const g = chunkMesh(part, 0, part.segments, { rings: 4, sides: 12 }, 1.12 * R).geometry;
-    const mat = new T.MeshLambertMaterial({ color: 0xffe14d, emissive: 0x332800, transparent: true, opacity: 0.75 });
-    if (current.view.clip) mat.clippingPlanes = clipPlanes(current.view.clip);
-    highlight = new T.Mesh(g, mat);
+    highlight = new T.Mesh(g, highlightMaterial(current.planes));
     scene.add(highlight);
     dirty = true;
+  }
+
+  const highlights = new Map();
+  function highlightMaterial(planes) {
+    const key = planes ? "clip" : "free";
+    if (!highlights.has(key)) {
+      highlights.set(key, new T.ShaderMaterial({
+        uniforms: { colour: { value: new T.Vector3(1.0, 0.88, 0.3) } },
+        vertexShader: SHADE_VERTEX,
+        fragmentShader: SHADE_FRAGMENT,
+        clipping: !!planes,
+        clippingPlanes: planes,
+      }));
+    }
+    return highlights.get(key);
   }
 
   let markStitch = null;
@@ -688,9 +722,37 @@
     frames++;
   }
 
+  /* Quality: a change (orbit, zoom, pan, hover) draws at once at the motion
+   * ratio; REST_MS after the last change the view is drawn again at the rest
+   * ratio. The motion ratio steps through MOTION_RATIOS with the frame times
+   * while the view moves: a step down after two frames slower than SLOW_MS,
+   * a step up after six faster than FAST_MS (few steps, so the drawing
+   * buffer is seldom reallocated and the levels of detail seldom change). */
+  const REST_MS = 250, SLOW_MS = 75, FAST_MS = 40;
+  const MOTION_RATIOS = [0.25, 0.35, 0.5, 0.7, 1].map((r) => r * Math.min(DPR, 2));
+  let motionStep = 2;
+  let slow = 0, fast = 0;
+  let lastChange = -Infinity, lastFrame = null, atRest = true;
   let frames = 0;
   const frameTimes = [];
   let spin = null;
+  function setRatio(r) {
+    if (Math.abs(renderer.getPixelRatio() - r) > 1e-6) {
+      renderer.setPixelRatio(r);
+      renderer.setSize(canvasBox.clientWidth, canvasBox.clientHeight, true);
+    }
+  }
+  function adapt(dt) {
+    slow = dt > SLOW_MS ? slow + 1 : 0;
+    fast = dt < FAST_MS ? fast + 1 : 0;
+    if (slow >= 2 && motionStep > 0) {
+      motionStep--;
+      slow = 0;
+    } else if (fast >= 6 && motionStep < MOTION_RATIOS.length - 1) {
+      motionStep++;
+      fast = 0;
+    }
+  }
   function frame(now) {
     requestAnimationFrame(frame);
     if (spin) {
@@ -698,10 +760,23 @@
       dirty = true;
     }
     if (pointer) hover();
-    if (!dirty) return;
-    dirty = false;
-    draw();
-    if (spin) frameTimes.push(now);
+    if (dirty) {
+      dirty = false;
+      if (!atRest && lastFrame !== null) adapt(now - lastFrame);
+      lastChange = now;
+      atRest = false;
+      setRatio(MOTION_RATIOS[motionStep]);
+      draw();
+      lastFrame = now;
+      if (spin) frameTimes.push(now);
+    } else if (!atRest && now - lastChange > REST_MS) {
+      atRest = true;
+      lastFrame = null;
+      setRatio(REST_RATIO);
+      draw();
+    }
+    hook.atRest = atRest;
+    hook.pixelRatio = renderer.getPixelRatio();
   }
 
   /* Orbit the camera about the target by `degrees` per frame for `seconds`;
@@ -725,7 +800,7 @@
           for (let i = 1; i < t.length; i++) dt.push(t[i] - t[i - 1]);
           dt.sort((a, b) => a - b);
           const span = (t[t.length - 1] - t[0]) / 1000;
-          resolve({ frames: t.length - 1, seconds: span, fps: (t.length - 1) / span, median_ms: dt[Math.floor(dt.length / 2)], triangles: current.triangles });
+          resolve({ frames: t.length - 1, seconds: span, fps: (t.length - 1) / span, median_ms: dt[Math.floor(dt.length / 2)], triangles: current.triangles, pixel_ratio: renderer.getPixelRatio(), level: hook.level });
         }
       };
     });
@@ -829,6 +904,8 @@
     show(0, viewKey);
     fitCamera([0, 0, 1]);
     draw();
+    dirty = false;
+    hook.atRest = true;
     hook.ready = true;
     requestAnimationFrame(frame);
   } catch (e) {
