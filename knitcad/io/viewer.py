@@ -46,6 +46,7 @@ from .palette import COURSE_COLOURS
 
 __all__ = [
     "DEFAULT_TRIANGLES",
+    "HEADLESS_CHROMIUM_ARGS",
     "PAGE_FORMAT",
     "ViewerState",
     "page_data",
@@ -53,6 +54,22 @@ __all__ = [
     "write_html",
 ]
 
+#: Chromium's flags under which fabric.html is tested and measured (tests/browser,
+#: scripts/bench_viewer.py): headless software WebGL (SwiftShader), no sandbox
+#: (CI runs as root), and none of Chromium's own background traffic.
+HEADLESS_CHROMIUM_ARGS = (
+    "--no-sandbox",
+    "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
+    "--ignore-gpu-blocklist",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-default-apps",
+    "--disable-extensions",
+    "--no-first-run",
+    "--no-default-browser-check",
+)
 #: Name and version of the page's data block.
 PAGE_FORMAT = "knitcad-viewer"
 PAGE_FORMAT_VERSION = 1

@@ -5,6 +5,7 @@ export {
   BackSide,
   BufferAttribute,
   BufferGeometry,
+  DoubleSide,
   FrontSide,
   Frustum,
   Group,

@@ -22,21 +22,11 @@ from typing import Any
 
 import pytest
 
+from knitcad.io.viewer import HEADLESS_CHROMIUM_ARGS
+
 #: Chromium's flags: headless software WebGL, and no network of its own (the
 #: closed network refuses the connections its background services try).
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--enable-unsafe-swiftshader",
-    "--use-angle=swiftshader",
-    "--ignore-gpu-blocklist",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--disable-default-apps",
-    "--disable-extensions",
-    "--no-first-run",
-    "--no-default-browser-check",
-]
+CHROMIUM_ARGS = list(HEADLESS_CHROMIUM_ARGS)
 #: The viewport of every page: the size the docs' screenshot has.
 VIEWPORT = {"width": 1280, "height": 800}
 #: Seconds a page may take to draw (software WebGL on a loaded 2-core machine).

@@ -30,8 +30,9 @@ BOX_TOL = R / 10
 #: float64; 1e-4 mm leaves a margin of ten.
 CURVE_TOL = 1e-4
 #: Share of the model canvas' pixels that are not background in the face view.
-#: Measured 0.21 for the paper 4 x 4 (tubes 1.5 mm wide on a 85 x 64 mm fabric
-#: framed in the canvas); 0.10 fails a blank, a half-drawn or a far-off view.
+#: Measured 0.20-0.21 for the paper 4 x 4 and its cell, face and back (tubes
+#: 1.5 mm wide on a fabric of 85 x 64 mm framed in the canvas); 0.10 fails a
+#: blank, a half-drawn or a far-off view.
 PIXEL_FLOOR = 0.10
 
 
@@ -93,6 +94,8 @@ def non_background_share(opened) -> float:
     """Share of the model canvas' pixels that differ from the white background (a screenshot, PNG)."""
     from matplotlib.image import imread
 
+    # At rest: the page has drawn its full-resolution image after the last change.
+    opened.page.wait_for_function("() => window.knitcad.atRest", timeout=30000)
     png = opened.page.locator("#model canvas").screenshot()
     img = imread(io.BytesIO(png), format="png")[:, :, :3]
     return float(np.mean(np.any(img < 0.96, axis=2)))

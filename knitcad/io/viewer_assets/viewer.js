@@ -99,18 +99,25 @@
   }
 
   /* Levels of detail, coarse to fine: rings per Bezier segment (a ring every
-   * 1 / rings segments below 1) and vertices per ring. Every level's ring
-   * parameters are a subset of the reference rings (REFERENCE per segment). */
+   * 1 / rings segments below 1) and, for a tube, vertices per ring. Every
+   * level's ring parameters are a subset of the reference rings (REFERENCE
+   * per segment). A ribbon is a tube drawn as a strip of two triangles a ring
+   * interval, turned to face the camera and shaded as a cylinder (for thin
+   * tubes, a third of the triangles of the thinnest prism, and round). */
   const LEVELS = [
-    { rings: 0.25, sides: 3 },
-    { rings: 0.5, sides: 4 },
+    { ribbon: true, rings: 0.5 },
+    { ribbon: true, rings: 1 },
     { rings: 1, sides: 6 },
     { rings: 2, sides: 8 },
     { rings: 4, sides: 12 },
     { rings: 8, sides: 16 },
   ];
   /* A level is fine enough while the tube's radius on screen is below this (device pixels). */
-  const LEVEL_RADIUS_PX = [1.0, 2.0, 4.5, 10, 24, Infinity];
+  const LEVEL_RADIUS_PX = [1.5, 3.0, 5.0, 10, 24, Infinity];
+  /* Cut views show the tubes' sections: tubes only, no ribbons. */
+  const FIRST_TUBE = LEVELS.findIndex((l) => !l.ribbon);
+  /* Triangles drawn at most while the view moves. */
+  const MOTION_BUDGET = 60000;
   const REFERENCE = 8;
 
   /* Rotation-minimizing frame carried from (c0, t0, r) to (c1, t1): double reflection
@@ -272,13 +279,49 @@
     return { geometry: g, triangles: tris };
   }
 
+  /* A chunk as a ribbon: two vertices a ring (centre, tangent, side -1 / +1),
+   * spread to +-R across the view by the ribbon shader. */
+  function ribbonMesh(tube, k0, k1, level) {
+    const us = ringParams(k0, k1, level.rings);
+    const m = us.length;
+    const pos = new Float32Array(6 * m), tan = new Float32Array(6 * m), side = new Float32Array(2 * m);
+    for (let i = 0; i < m; i++) {
+      const [c, t] = pointAt(tube, us[i]);
+      for (let e = 0; e < 2; e++) {
+        pos.set(c, 6 * i + 3 * e);
+        tan.set(t, 6 * i + 3 * e);
+        side[2 * i + e] = e ? 1 : -1;
+      }
+    }
+    const index = new Uint32Array(6 * (m - 1));
+    for (let i = 0, f = 0; i + 1 < m; i++) {
+      const a = 2 * i;
+      index.set([a, a + 2, a + 1, a + 1, a + 2, a + 3], f);
+      f += 6;
+    }
+    const g = new T.BufferGeometry();
+    g.setAttribute("position", new T.BufferAttribute(pos, 3));
+    g.setAttribute("axis", new T.BufferAttribute(tan, 3));
+    g.setAttribute("side", new T.BufferAttribute(side, 1));
+    g.setIndex(new T.BufferAttribute(index, 1));
+    g.computeBoundingSphere();
+    return { geometry: g, triangles: 2 * (m - 1) };
+  }
+
   function chunkTriangles(tube, k0, k1, level) {
     const m = ringParams(k0, k1, level.rings).length;
+    if (level.ribbon) return 2 * (m - 1);
     const caps = (k0 === 0 ? 1 : 0) + (k1 === tube.segments ? 1 : 0);
     return 2 * level.sides * (m - 1) + caps * level.sides;
   }
 
   // ------------------------------------------------------------ page
+
+  /* Change a text only when it changes (no relayout of the page in a frame that needs none). */
+  function setText(id, text) {
+    const el = document.getElementById(id);
+    if (el.textContent !== text) el.textContent = text;
+  }
 
   const data = JSON.parse(document.getElementById("knitcad-data").textContent);
   const R = data.radius;
@@ -290,7 +333,7 @@
   // No multisampling: at rest the page draws at twice the screen's resolution
   // (the browser filters it down), and while the view moves at the fraction
   // of it that keeps the frame rate up (see frame()).
-  const renderer = new T.WebGLRenderer({ antialias: false, preserveDrawingBuffer: true });
+  const renderer = new T.WebGLRenderer({ antialias: false });
   const DPR = window.devicePixelRatio || 1;
   const REST_RATIO = Math.min(2 * DPR, 3);
   renderer.setPixelRatio(REST_RATIO);
@@ -330,6 +373,48 @@
       #include <clipping_planes_fragment>
       gl_FragColor = vec4(vColour, 1.0);
     }`;
+
+  const RIBBON_VERTEX = `
+    uniform float radius;
+    attribute vec3 axis;
+    attribute float side;
+    varying float vSide;
+    varying vec3 vAcross;
+    void main() {
+      vec4 mvPosition = modelViewMatrix * vec4(position, 1.0);
+      vec3 t = normalize(normalMatrix * axis);
+      vec3 across = cross(t, vec3(0.0, 0.0, 1.0));
+      float l = length(across);
+      across = l > 1e-4 ? across / l : vec3(1.0, 0.0, 0.0);
+      mvPosition.xyz += side * radius * across;
+      vSide = side;
+      vAcross = across;
+      gl_Position = projectionMatrix * mvPosition;
+    }`;
+  const RIBBON_FRAGMENT = `
+    uniform vec3 colour;
+    varying float vSide;
+    varying vec3 vAcross;
+    void main() {
+      float s = clamp(vSide, -1.0, 1.0);
+      vec3 n = normalize(vAcross) * s + vec3(0.0, 0.0, sqrt(1.0 - s * s));
+      float key = max(dot(n, normalize(vec3(-0.35, 0.55, 1.0))), 0.0);
+      float fill = max(dot(n, normalize(vec3(0.4, -0.3, 0.6))), 0.0);
+      gl_FragColor = vec4(min(colour * (0.30 + 0.62 * key + 0.16 * fill), vec3(1.0)), 1.0);
+    }`;
+  const ribbons = new Map();
+  function ribbonMaterial(colour) {
+    if (!ribbons.has(colour)) {
+      const rgb = palette[colour % palette.length];
+      ribbons.set(colour, new T.ShaderMaterial({
+        uniforms: { colour: { value: new T.Vector3(rgb[0], rgb[1], rgb[2]) }, radius: { value: R } },
+        vertexShader: RIBBON_VERTEX,
+        fragmentShader: RIBBON_FRAGMENT,
+        side: T.DoubleSide,
+      }));
+    }
+    return ribbons.get(colour);
+  }
 
   /* Materials by palette colour: the tube, and for a cut view its inside,
    * seen through the cut as the flat section of the solid (a darker shade). */
@@ -381,7 +466,10 @@
       reference(tube, view.clip, lo, hi, beyond);
       const parts = Math.ceil(tube.segments / size);
       for (let p = 0; p < parts; p++) {
-        const k0 = Math.round((p * tube.segments) / parts), k1 = Math.round(((p + 1) * tube.segments) / parts);
+        // Chunk ends on whole stitches (16 segments), so every level's rings fall on the same nodes.
+        const cut = (q) => (q === parts ? tube.segments : Math.min(tube.segments, 16 * Math.round((q * tube.segments) / parts / 16)));
+        const k0 = cut(p), k1 = cut(p + 1);
+        if (k1 <= k0) continue;
         // Bounding sphere of the chunk's control points, plus R.
         const c = [0, 0, 0];
         for (let i = 3 * k0; i <= 3 * k1; i++) for (let a = 0; a < 3; a++) c[a] += tube.control[3 * i + a] / (3 * (k1 - k0) + 1);
@@ -413,9 +501,11 @@
     projView.multiplyMatrices(camera.projectionMatrix, camera.matrixWorldInverse);
     frustum.setFromProjectionMatrix(projView);
     const radiusPx = R * pixelsPerMm() * renderer.getPixelRatio();
-    let level = LEVEL_RADIUS_PX.findIndex((limit) => radiusPx < limit);
+    const lowest = sc.planes ? FIRST_TUBE : 0;
+    let level = Math.max(lowest, LEVEL_RADIUS_PX.findIndex((limit) => radiusPx < limit));
     const seen = sc.chunks.filter((c) => frustum.intersectsSphere(c.sphere));
-    while (level > 0 && seen.reduce((n, c) => n + c.tris[level], 0) > BUDGET) level--;
+    const budget = atRest ? BUDGET : Math.min(BUDGET, MOTION_BUDGET);
+    while (level > lowest && seen.reduce((n, c) => n + c.tris[level], 0) > budget) level--;
     const visible = new Set(seen);
     let triangles = 0;
     for (const c of sc.chunks) {
@@ -427,9 +517,14 @@
       if (c.shown >= 0) for (const m of c.meshes[c.shown]) m.visible = false;
       if (want >= 0) {
         if (!c.meshes[want]) {
-          const g = chunkMesh(c.tube, c.k0, c.k1, LEVELS[want], R).geometry;
-          const ms = [new T.Mesh(g, material(c.tube.colour, sc.planes, false))];
-          if (sc.planes) ms.push(new T.Mesh(g, material(c.tube.colour, sc.planes, true)));
+          const lv = LEVELS[want];
+          let ms;
+          if (lv.ribbon) ms = [new T.Mesh(ribbonMesh(c.tube, c.k0, c.k1, lv).geometry, ribbonMaterial(c.tube.colour))];
+          else {
+            const g = chunkMesh(c.tube, c.k0, c.k1, lv, R).geometry;
+            ms = [new T.Mesh(g, material(c.tube.colour, sc.planes, false))];
+            if (sc.planes) ms.push(new T.Mesh(g, material(c.tube.colour, sc.planes, true)));
+          }
           for (const m of ms) {
             m.frustumCulled = false; // culled here, per chunk
             sc.group.add(m);
@@ -444,9 +539,10 @@
     sc.level = level;
     sc.triangles = triangles;
     hook.triangles = triangles;
-    hook.level = { index: level, rings: LEVELS[level].rings, sides: LEVELS[level].sides, radius_px: radiusPx, chunks_drawn: seen.length, chunks: sc.chunks.length };
-    document.getElementById("counts").textContent =
-      sc.view.tubes.length + " tubes, " + triangles.toLocaleString("en") + " triangles (" + LEVELS[level].sides + " sides, " + LEVELS[level].rings + " rings a segment)";
+    const lv = LEVELS[level];
+    hook.level = { index: level, ribbon: !!lv.ribbon, rings: lv.rings, sides: lv.ribbon ? 0 : lv.sides, radius_px: radiusPx, chunks_drawn: seen.length, chunks: sc.chunks.length };
+    setText("counts", sc.view.tubes.length + " tubes, " + triangles.toLocaleString("en") + " triangles (" +
+      (lv.ribbon ? "ribbons" : lv.sides + " sides") + ", " + lv.rings + " rings a segment)");
   }
 
   function boxEdges(clip, z0, z1) {
@@ -597,8 +693,9 @@
     let len = p10;
     for (const f of [1, 2, 5, 10]) if (f * p10 <= target) len = f * p10;
     const bar = document.getElementById("scalebar-bar");
-    bar.style.width = (len * ppm).toFixed(1) + "px";
-    document.getElementById("scalebar-label").textContent = (len >= 1 ? len.toFixed(0) : len.toPrecision(1)) + " mm";
+    const width = (len * ppm).toFixed(1) + "px";
+    if (bar.style.width !== width) bar.style.width = width;
+    setText("scalebar-label", (len >= 1 ? len.toFixed(0) : len.toPrecision(1)) + " mm");
     hook.scaleBar = { mm: len, pixels: len * ppm };
   }
 
@@ -894,6 +991,13 @@
     return { left: r.left, top: r.top, width: r.width, height: r.height };
   };
   hook.framesDrawn = () => frames;
+  /* Zoom by `factor` about the orbit target (as the wheel does, without the pointer). */
+  hook.zoom = function (factor) {
+    camera.zoom *= factor;
+    camera.updateProjectionMatrix();
+    controls.update();
+    dirty = true;
+  };
 
   try {
     document.getElementById("title").textContent = data.title;
@@ -906,6 +1010,7 @@
     draw();
     dirty = false;
     hook.atRest = true;
+    hook.readyMs = performance.now();
     hook.ready = true;
     requestAnimationFrame(frame);
   } catch (e) {
