@@ -706,7 +706,9 @@
     const svg = document.getElementById("chart");
     const nr = rows.length, nc = Math.max(...rows.map((r) => r.length));
     const cell = 10;
-    svg.setAttribute("viewBox", -1.6 * cell + " " + -0.2 * cell + " " + (nc + 1.8) * cell + " " + (nr + 0.4) * cell);
+    const font = 0.38 * cell * Math.max(1, Math.max(nr, nc) / 16);
+    const left = 1.7 * cell + 1.9 * font, bottom = 0.4 * cell + 1.2 * font;
+    svg.setAttribute("viewBox", -left + " " + -0.2 * cell + " " + (nc * cell + left + 0.2 * cell) + " " + (nr * cell + bottom));
     const el = (name, attrs) => {
       const e = document.createElementNS(SVGNS, name);
       for (const k in attrs) e.setAttribute(k, attrs[k]);
@@ -726,6 +728,16 @@
           el("polyline", { points: [i * cell + 2.5, y + 2.2, i * cell + 5, y + 7.8, i * cell + 7.5, y + 2.2].join(" "), fill: "none", stroke: "#1a1a1a", "stroke-width": 1.1, "stroke-linecap": "round" });
         else el("line", { x1: i * cell + 2, y1: y + 5, x2: i * cell + 8, y2: y + 5, stroke: "#1a1a1a", "stroke-width": 1.4, "stroke-linecap": "round" });
       }
+    }
+    // Row and column numbers, at most about 16 of each.
+    const rs = Math.max(1, Math.ceil(nr / 16)), cs = Math.max(1, Math.ceil(nc / 16));
+    for (let j = 0; j < nr; j += rs) {
+      const t = el("text", { x: -1.6 * cell, y: (nr - 1 - j) * cell + 0.7 * cell, "font-size": font, "text-anchor": "end", fill: "#444" });
+      t.textContent = String(j);
+    }
+    for (let i = 0; i < nc; i += cs) {
+      const t = el("text", { x: i * cell + 0.5 * cell, y: nr * cell + 0.2 * cell + font, "font-size": font, "text-anchor": "middle", fill: "#444" });
+      t.textContent = String(i);
     }
     const mark = el("rect", { x: 0, y: 0, width: cell, height: cell, fill: "none", stroke: "#000", "stroke-width": 1.8, visibility: "hidden", id: "chart-mark" });
     return function markStitch(col, row) {
