@@ -55,12 +55,16 @@ __all__ = [
 ]
 
 #: Chromium's flags under which fabric.html is tested and measured (tests/browser,
-#: scripts/bench_viewer.py): headless software WebGL (SwiftShader), no sandbox
-#: (CI runs as root), and none of Chromium's own background traffic.
+#: scripts/bench_viewer.py): headless software WebGL (SwiftShader), the page
+#: composited on the CPU (compositing through SwiftShader took two thirds of
+#: every frame: 6 against 18 frames a second orbiting the paper's page, on the
+#: same loaded machine), no sandbox (CI runs as root), and none of Chromium's
+#: own background traffic.
 HEADLESS_CHROMIUM_ARGS = (
     "--no-sandbox",
     "--enable-unsafe-swiftshader",
     "--use-angle=swiftshader",
+    "--disable-gpu-compositing",
     "--ignore-gpu-blocklist",
     "--disable-background-networking",
     "--disable-component-update",
