@@ -2,11 +2,12 @@
 
 May import: every other knitcad package. Commands::
 
-    knitcad build   [PATTERN]        fabric.step / .iges / yarns.json (/ .glb) / report.json / preview.png
+    knitcad build   [PATTERN]        fabric.step / .iges / yarns.json (/ .glb / .html) / report.json / preview.png
     knitcad check   FILE.step        one valid closed solid per course, no overlaps
     knitcad cells                    the eight optimized cells (energies, gaps, lengths)
     knitcad report  report.json      human-readable summary of a report
-    knitcad preview [PATTERN]        preview.png of the centrelines (no CAD)
+    knitcad preview [PATTERN]        preview.png of the centrelines (no CAD); --html: the 3D page too
+    knitcad view    DIR              open DIR's fabric.html (written from yarns.json if missing)
     knitcad mesh    [PATTERN]        fabric.step + fabric.inp (+ CalculiX run)
     knitcad sweep   STUDY.toml       a parameter study on a Dask cluster: results.csv, plots/
 

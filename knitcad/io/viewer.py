@@ -56,10 +56,10 @@ __all__ = [
 
 #: Chromium's flags under which fabric.html is tested and measured (tests/browser,
 #: scripts/bench_viewer.py): headless software WebGL (SwiftShader), the page
-#: composited on the CPU (compositing through SwiftShader took two thirds of
-#: every frame: 6 against 18 frames a second orbiting the paper's page, on the
-#: same loaded machine), no sandbox (CI runs as root), and none of Chromium's
-#: own background traffic.
+#: composited on the CPU (orbiting the paper's page, 4.0-7.3 frames a second
+#: when composited through SwiftShader, 16.7-19.1 on the CPU: three runs each,
+#: load average 12-13 on the 2-core machine), no sandbox (CI runs as root),
+#: and none of Chromium's own background traffic.
 HEADLESS_CHROMIUM_ARGS = (
     "--no-sandbox",
     "--enable-unsafe-swiftshader",
@@ -77,8 +77,10 @@ HEADLESS_CHROMIUM_ARGS = (
 #: Name and version of the page's data block.
 PAGE_FORMAT = "knitcad-viewer"
 PAGE_FORMAT_VERSION = 1
-#: Triangles the page draws at most in a frame: it draws the tubes in view at the
-#: finest level of detail their size on screen asks for and this budget allows.
+#: Triangles the page draws at most in a frame at rest: it draws the tubes in view
+#: at the finest level of detail their size on screen asks for and this budget
+#: allows (the coarsest level even where it exceeds it). While the view moves,
+#: the page holds itself to 40,000 (``MOTION_BUDGET`` in viewer.js).
 DEFAULT_TRIANGLES = 300_000
 #: Tiles per side of a periodic cell's tiled view.
 TILES = 3
@@ -407,7 +409,7 @@ def write_html(
     title : str, optional
         The page's title.
     max_triangles : int
-        Triangle budget per view.
+        Triangles the page draws at most in a frame at rest (:data:`DEFAULT_TRIANGLES`).
 
     Returns
     -------
