@@ -213,7 +213,7 @@ BAD_BUILDS = {
     "unknown-format": (
         ["--formats", "step,stl"],
         2,
-        "unknown format(s) stl in --formats; choose from step,iges,json,glb",
+        "unknown format(s) stl in --formats; choose from step,iges,json,glb,html",
     ),
     "zero-workers": (["--workers", "0"], 2, "--workers"),
 }

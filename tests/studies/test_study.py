@@ -100,7 +100,7 @@ def test_a_bad_study_lists_every_problem_at_once(tmp_path: Path) -> None:
         "[[case]] 2: pattern: unknown preset 'jersy'; known: jersey, reverse-jersey, garter, rib1x1, rib2x2, seed, "
         "paper (or give a literal pattern of k/p rows separated by ';', bottom row first)",
         "[[case]] 3: yarn_radius: unknown key (did you mean 'yarn-radius'?)",
-        "[outputs]: formats: unknown format(s) obj; choose from step, iges, json, glb",
+        "[outputs]: formats: unknown format(s) obj; choose from step, iges, json, glb, html",
         "case 1 (pattern=jersey:2x2, wale-spacing=7.0, yarn-radius=0.9): wale-spacing: wale-spacing 7 is too "
         "small for yarn-radius "
         "0.9: it must exceed 4 yarn diameters = 7.2 (Peirce's jammed plain knit, W = 4d)",
