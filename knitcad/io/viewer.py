@@ -80,7 +80,7 @@ PAGE_FORMAT_VERSION = 1
 #: Triangles the page draws at most in a frame at rest: it draws the tubes in view
 #: at the finest level of detail their size on screen asks for and this budget
 #: allows (the coarsest level even where it exceeds it). While the view moves,
-#: the page holds itself to 40,000 (``MOTION_BUDGET`` in viewer.js).
+#: the page holds itself to 20,000 (``MOTION_BUDGET`` in viewer.js).
 DEFAULT_TRIANGLES = 300_000
 #: Tiles per side of a periodic cell's tiled view.
 TILES = 3

@@ -105,6 +105,7 @@
    * interval, turned to face the camera and shaded as a cylinder (for thin
    * tubes, a third of the triangles of the thinnest prism, and round). */
   const LEVELS = [
+    { ribbon: true, rings: 0.125 },
     { ribbon: true, rings: 0.25 },
     { ribbon: true, rings: 0.5 },
     { ribbon: true, rings: 1 },
@@ -114,11 +115,11 @@
     { rings: 8, sides: 16 },
   ];
   /* A level is fine enough while the tube's radius on screen is below this (device pixels). */
-  const LEVEL_RADIUS_PX = [0.6, 1.5, 3.0, 5.0, 10, 24, Infinity];
+  const LEVEL_RADIUS_PX = [0.3, 0.6, 1.5, 3.0, 5.0, 10, 24, Infinity];
   /* Cut views show the tubes' sections: tubes only, no ribbons. */
   const FIRST_TUBE = LEVELS.findIndex((l) => !l.ribbon);
   /* Triangles drawn at most while the view moves. */
-  const MOTION_BUDGET = 40000;
+  const MOTION_BUDGET = 20000;
   const REFERENCE = 8;
 
   /* Rotation-minimizing frame carried from (c0, t0, r) to (c1, t1): double reflection
