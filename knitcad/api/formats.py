@@ -55,6 +55,7 @@ FORMATS: dict[str, OutputFormat] = {
         OutputFormat("iges", "fabric.iges", Stage.IGES, True, "write_iges", "knitcad.cad.write_iges"),
         OutputFormat("json", "yarns.json", None, False, "write_yarns_json", "knitcad.io.yarns_json.write_yarns_json"),
         OutputFormat("glb", "fabric.glb", Stage.GLB, True, "write_glb", "knitcad.cad.write_glb"),
+        OutputFormat("html", "fabric.html", None, False, "write_html", "knitcad.io.viewer.write_html"),
     )
 }
 #: Every format name, in the order the files are written.

@@ -256,6 +256,15 @@ class FabricModel:
         """Write ``yarns.json`` (:mod:`knitcad.io.yarns_json`) and return its path."""
         return write_yarns_json(path, self.yarns, box=self.kind.yarns_box(self))
 
+    def write_html(self, path: str | Path) -> Path:
+        """Write ``fabric.html``, the self-contained 3D page (:func:`knitcad.io.viewer.write_html`), and return its path."""
+        from ..io.viewer import write_html
+
+        t0 = time.perf_counter()
+        out = write_html(path, self.yarns, box=self.kind.yarns_box(self), title=self.pattern.label())
+        self.timings["html"] = time.perf_counter() - t0
+        return out
+
     def write_preview(self, path: str | Path) -> Path:
         """Write ``preview.png`` (:func:`knitcad.io.preview.write_preview`) and return its path."""
         from ..io.preview import preview_title, write_preview

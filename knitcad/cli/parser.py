@@ -6,7 +6,7 @@ import argparse
 from types import MappingProxyType
 
 from .._version import __version__
-from . import build, cells, check, mesh, preview, report, sweep
+from . import build, cells, check, mesh, preview, report, sweep, view
 from .common import PROG
 from .options import (
     Formatter,
@@ -51,7 +51,7 @@ def make_parser() -> Parser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
-    for command in (build, check, cells, report, preview, mesh, sweep):
+    for command in (build, check, cells, report, preview, mesh, sweep, view):
         command.register(sub, shared)
     parser.commands = MappingProxyType(sub.choices)
     return parser
