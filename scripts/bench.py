@@ -2,7 +2,8 @@
 """End-to-end benchmark: time and peak memory per stage, by fabric size, each size in a fresh process.
 
     python scripts/bench.py [--sizes 4 8 16 32 64] [--kinds jersey random] [--workers N]
-                            [--paper-runs 3] [--out docs/bench] [--periodic]
+                            [--paper-runs 3] [--periodic] [--json docs/data/bench.json]
+                            [--plot docs/figures/bench.png]
 
 Two measurements:
 
@@ -24,8 +25,10 @@ split, the cut faces paired), interference the 3 x 3 tiling's check, and
 the preview (the tiling) is timed too; the per-stitch costs of
 ``knitcad.sizing.PERIODIC_COSTS`` come from here.
 
-Prints a markdown table; writes ``OUT.json`` (every row) and ``OUT.png``
-(log-log: per-stitch cost and total time against stitches).
+Prints a markdown table; writes ``--json`` (every row) and ``--plot``
+(log-log: per-stitch cost and total time against stitches). The defaults are
+the docs' files: ``docs/data/bench.json`` and ``docs/figures/bench.png``, or
+``bench_periodic.*`` with ``--periodic``.
 """
 
 from __future__ import annotations
@@ -247,7 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--kinds", nargs="*", default=["jersey", "random"])
     ap.add_argument("--workers", type=int, default=None, help="worker processes (default: all CPUs, as the CLI)")
     ap.add_argument("--paper-runs", type=int, default=3, help="runs of `knitcad build` on the default (0: skip)")
-    ap.add_argument("--out", default="docs/bench", help="OUT.json and OUT.png are written")
+    ap.add_argument("--json", default=None, help="every row (default docs/data/bench[_periodic].json)")
+    ap.add_argument("--plot", default=None, help="the PNG plot (default docs/figures/bench[_periodic].png)")
     ap.add_argument("--periodic", action="store_true", help="periodic cells of N x N repeats (see above)")
     ap.add_argument("--child", nargs=2, metavar=("KIND", "N"), help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -270,10 +274,13 @@ def main(argv: list[str] | None = None) -> int:
             result["rows"].append(row)
             print(json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in row.items()}), flush=True)
     result["machine"]["load_after"] = os.getloadavg()
-    out = Path(a.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.with_suffix(".json").write_text(json.dumps(result, indent=1))
-    plot(result["rows"], out.with_suffix(".png"))
+    stem = "bench_periodic" if a.periodic else "bench"
+    json_path = Path(a.json or f"docs/data/{stem}.json")
+    plot_path = Path(a.plot or f"docs/figures/{stem}.png")
+    for path in (json_path, plot_path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+    json_path.write_text(json.dumps(result, indent=1))
+    plot(result["rows"], plot_path)
     print()
     print(table(result["rows"]))
     return 1 if any("error" in r for r in result["rows"]) else 0

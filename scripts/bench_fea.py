@@ -1,7 +1,7 @@
 """Benchmarks of the FEA stage (issue 14): element accuracy, cost, mesh time, tension tests.
 
 Run each row by hand in a fresh process (never two CalculiX runs at once);
-each prints one JSON line. The README's "Meshes and tension tests" section
+each prints one JSON line. The docs' benchmarks page (docs/benchmarks.md)
 holds the figures.
 
     python scripts/bench_fea.py cantilever                  # hex default vs C3D4/C3D10 at R/2 (and C3D10 sizes)
@@ -10,10 +10,11 @@ holds the figures.
     python scripts/bench_fea.py tension jersey:2x2 --load tension-course --strain 0.01
     python scripts/bench_fea.py tension jersey:2x2 --strain 0.01 --elements tet --order 2 --element-size 0.5625
     python scripts/bench_fea.py tension jersey:2x2 --strain 0.01 --element-size 0.75      # h = R (half the default)
-    python scripts/bench_fea.py tension jersey:2x2 --strain 0.05 --keep docs/curve_jersey_2x2_course.png
+    python scripts/bench_fea.py tension jersey:2x2 --strain 0.05 --keep docs/figures/curve_jersey_2x2_course.png
 
 Options of ``tension``: ``--load``, ``--strain``, ``--elements``, ``--order``,
-``--element-size``, ``--around``, ``--timeout``, ``--keep PNG`` (copy curve.png there).
+``--element-size``, ``--around``, ``--timeout``, ``--keep PNG`` (copy curve.png there, and
+curve.csv to ``--keep-csv``, default ``docs/data/<the PNG's name>.csv``).
 """
 
 from __future__ import annotations
@@ -198,7 +199,9 @@ def tension(args: argparse.Namespace) -> None:
         if args.keep:
             Path(args.keep).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(Path(tmp) / "curve.png", args.keep)
-            shutil.copyfile(Path(tmp) / "curve.csv", Path(args.keep).with_suffix(".csv"))
+            csv_path = Path(args.keep_csv or Path("docs/data") / Path(args.keep).with_suffix(".csv").name)
+            csv_path.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(Path(tmp) / "curve.csv", csv_path)
         force = curve.force
         row = {
             "row": "tension",
@@ -247,7 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--around", type=int, default=8)
     t.add_argument("--element-size", type=float, default=None)
     t.add_argument("--timeout", type=float, default=3600.0)
-    t.add_argument("--keep", default=None, help="copy curve.png (and .csv) there")
+    t.add_argument("--keep", default=None, help="copy curve.png there")
+    t.add_argument("--keep-csv", default=None, help="copy curve.csv there (default docs/data/<the PNG's name>.csv)")
     t.set_defaults(func=tension)
     args = ap.parse_args(argv)
     args.func(args)

@@ -19,7 +19,7 @@ worker) plus the measured start-up of a cluster run: what a cluster of N
 one-core machines would give by the same measure. Writes JSON and a PNG;
 prints the table and the load average before and after.
 
-    python scripts/bench_sweep.py [--json docs/bench_sweep.json] [--plot docs/bench_sweep.png] [--workers 1 2]
+    python scripts/bench_sweep.py [--json docs/data/bench_sweep.json] [--plot docs/figures/bench_sweep.png] [--workers 1 2]
 """
 
 from __future__ import annotations
@@ -108,8 +108,8 @@ def serial(out: Path) -> tuple[float, list[dict]]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", default="docs/bench_sweep.json")
-    ap.add_argument("--plot", default="docs/bench_sweep.png")
+    ap.add_argument("--json", default="docs/data/bench_sweep.json")
+    ap.add_argument("--plot", default="docs/figures/bench_sweep.png")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--patterns", nargs="+", default=STUDY["grid"]["pattern"], help="(a quicker check: fewer patterns)")
     a = ap.parse_args()

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Effective in-plane stiffness of periodic cells through CalculiX: the README's stiffness table.
+"""Effective in-plane stiffness of periodic cells through CalculiX: the stiffness table of the docs (docs/periodic-cells.md).
 
     python scripts/periodic_stiffness.py [--out periodic-stiffness] [--only NAME ...] [--loads strain-xx strain-yy]
                                          [--strain 0.01] [--timeout 600] [--threads 2] [--append]
