@@ -18,7 +18,7 @@ figure: on the shared 2-core machine the frame rate depends on it.
     python scripts/bench_viewer.py --yarns jersey_64x64=DIR   # DIR/yarns.json of a built fabric
     python scripts/bench_viewer.py --figure docs/figures/viewer_paper_4x4.png
 
-Writes ``--out`` (JSON, default docs/viewer_bench.json) and a plot beside it (.png).
+Writes ``--out`` (JSON, default docs/data/viewer_bench.json) and ``--plot`` (PNG, default docs/figures/viewer_bench.png).
 """
 
 from __future__ import annotations
@@ -130,7 +130,8 @@ def main() -> None:
     ap.add_argument("--cases", default=",".join(CASES), help="comma-separated subset of " + ",".join(CASES))
     ap.add_argument("--yarns", action="append", default=[], metavar="NAME=DIR", help="take NAME's yarns.json from DIR")
     ap.add_argument("--seconds", type=float, default=4.0, help="seconds of each orbit (default 4)")
-    ap.add_argument("--out", type=Path, default=Path("docs/viewer_bench.json"))
+    ap.add_argument("--out", type=Path, default=Path("docs/data/viewer_bench.json"))
+    ap.add_argument("--plot", type=Path, default=Path("docs/figures/viewer_bench.png"))
     ap.add_argument("--figure", type=Path, default=None, help="also save the paper 4 x 4 page's screenshot here")
     ap.add_argument("--chromium", default=os.environ.get("KNITCAD_CHROMIUM") or shutil.which("chromium"))
     args = ap.parse_args()
@@ -167,8 +168,8 @@ def main() -> None:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     doc = {"chromium": args.chromium, "viewport": VIEWPORT, "seconds": args.seconds, "cases": results}
     args.out.write_text(json.dumps(doc, indent=1) + "\n")
-    plot(results, args.out.with_suffix(".png"))
-    print(f"wrote {args.out} and {args.out.with_suffix('.png')}")
+    plot(results, args.plot)
+    print(f"wrote {args.out} and {args.plot}")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ import time
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -435,8 +435,15 @@ class FabricModel:
     render_preview = deprecated_alias("write_preview", owner="FabricModel")
 
 
-#: What a preview draws: the centrelines, the stitch chart's rows, and the title.
-PreviewScene = tuple[list[YarnPath], list[str], str]
+class PreviewScene(NamedTuple):
+    """What ``preview.png`` draws."""
+
+    #: The centrelines drawn.
+    paths: list[YarnPath]
+    #: The stitch chart's rows, bottom first.
+    rows: list[str]
+    #: The title (pattern and parameters).
+    title: str
 
 
 class FabricKind(Protocol):
@@ -509,7 +516,7 @@ class _FreeEdge:
         return None
 
     def preview(self, model: FabricModel, title: str) -> PreviewScene:
-        return list(model.centrelines), model.pattern.to_string().split(";"), title
+        return PreviewScene(list(model.centrelines), model.pattern.to_string().split(";"), title)
 
     def report_sections(self, model: FabricModel) -> dict[str, Any]:
         return {}
@@ -547,11 +554,8 @@ class _Periodic:
         # A periodic cell is best seen tiled: the 3 x 3 patch of the fabric it stands for.
         tiled = tiling(model.yarns)
         label, numbers = title.split("\n", 1)
-        return (
-            list(tiled.courses),
-            tiled.pattern.to_string().split(";"),
-            f"{label}, periodic cell tiled 3 x 3\n{numbers}",
-        )
+        rows = tiled.pattern.to_string().split(";")
+        return PreviewScene(list(tiled.courses), rows, f"{label}, periodic cell tiled 3 x 3\n{numbers}")
 
     def report_sections(self, model: FabricModel) -> dict[str, Any]:
         periods = model.yarns.periods
