@@ -66,9 +66,9 @@ COSTS: dict[Stage, StageCost] = {
 }
 #: A periodic cell's stages where they cost more than a free fabric's, per stitch of the repeat: its
 #: pieces are split from the tubes and their cut faces paired (solids, the box's choice included), the
-#: interference check and the preview run on the cell tiled 3 x 3, and the relaxation sees periodic
+#: interference check and the preview run on the periodic cell tiled 3 x 3, and the relaxation sees periodic
 #: images. From ``python scripts/bench.py --periodic --sizes 1 2 4 8 16 --kinds jersey random
-#: --paper-runs 0 --workers 1`` (docs/bench_periodic.json) and ``knitcad build seed:2x2|paper|jersey:8x8
+#: --paper-runs 0 --workers 1`` (docs/data/bench_periodic.json) and ``knitcad build seed:2x2|paper|jersey:8x8
 #: --periodic --workers 1``, the dearest at 16 stitches and more: solids 0.16-0.27 s a stitch,
 #: interference 0.22-0.31 s, preview 0.02-0.08 s at 64 stitches and more (a small cell's preview is
 #: mostly fixed cost), relaxation 0.12 s (random 16 x 16; 0.05 s or less for jersey, seed and paper);
@@ -83,7 +83,7 @@ PERIODIC_COSTS: dict[Stage, StageCost] = {
 #: point; only where the centreline distance proves nothing, or with
 #: ``--strict-cad`` at every near pair), and one analyzer run per 16 stitches.
 SECONDS_PER_BOOLEAN = 1.0
-#: What any run costs whatever its size: start-up and the eight cells; the interpreter and libraries.
+#: What any run costs whatever its size: start-up and the eight unit cells; the interpreter and libraries.
 FIXED = StageCost(3.0, 500.0)
 
 

@@ -55,7 +55,7 @@ def build(
     tolerances : Tolerances
         Requirements the geometry is held to.
     use_cache : bool
-        Read and write the cell cache.
+        Read and write the unit-cell cache.
     relax : bool
         Relax the assembled fabric.
     require_valid : bool
@@ -63,19 +63,19 @@ def build(
     progress : callable, optional
         ``progress(stage, done, total)``.
     workers : int
-        Processes for the cell optimization when no ``executor`` is given.
+        Processes for the unit-cell optimization when no ``executor`` is given.
     force_size : bool
         Build even when the size estimate (:mod:`knitcad.sizing`) of the
         relaxation and checks exceeds the limits.
     executor : Executor, optional
-        Where the cells and the CAD stages may run their tasks
+        Where the unit cells and the CAD stages may run their tasks
         (:func:`knitcad.parallel.executor`); the caller owns it. Default:
         this process.
     periodic : bool
         Build a periodic unit cell: the pattern is one repeat (n columns by
         m rows) of a fabric that tiles the plane with periods n W and m C;
-        the cells' contexts wrap around and the relaxation sees the
-        repeat's translates. Its solids are the pieces of yarn in the cell
+        the unit cells' contexts wrap around and the relaxation sees the
+        repeat's translates. Its solids are the pieces of yarn in the periodic cell
         box (:attr:`FabricModel.periodic_cell`).
 
     Returns

@@ -26,7 +26,7 @@ pieces of each course add up to its tube's volume (to :data:`SPLIT_VOLUME`). The
 with the same area and centroid plus the period, and a boundary within
 1e-6 R of its own, translated.
 
-:func:`tiled_check` is the independent test that the cell tiles the plane:
+:func:`tiled_check` is the independent test that the periodic cell tiles the plane:
 the centrelines of a 3 x 3 tiling, as continuous yarns running through every
 cell face, swept and held to :func:`~knitcad.cad.interference.check_interference`
 and to the centreline contact measurements.
@@ -90,7 +90,7 @@ OPPOSITE = {"x0": "x1", "y0": "y1"}
 
 @dataclass(frozen=True)
 class CutFace:
-    """A face of a piece that lies on a face of the cell box.
+    """A face of a piece that lies on a face of the periodic cell's box.
 
     Attributes
     ----------
@@ -135,7 +135,7 @@ class CutFace:
 
 @dataclass(frozen=True)
 class CellPiece:
-    """One solid of the cell: a piece of yarn in the box.
+    """One solid of the periodic cell: a piece of yarn in the box.
 
     Attributes
     ----------
@@ -191,7 +191,7 @@ class PeriodicCell:
         return max((f.distance for f in self.faces), default=0.0)
 
     def as_dict(self) -> dict[str, Any]:
-        """Return the cell as report.json's ``periodic`` block lists it."""
+        """Return the periodic cell as report.json's ``periodic`` block lists it."""
         return {
             "periods": self.periods.as_dict(),
             "box": self.box.as_dict(),

@@ -152,7 +152,7 @@ def _boxes_overlap(a: FloatArray | None, b: FloatArray | None) -> bool:
 
 
 def _name_failures(names: Sequence[str], n_courses: int, periodic: bool) -> list[str]:
-    """What is wrong with the solids' names (all given): the courses in order, or a cell's pieces."""
+    """What is wrong with the solids' names (all given): the courses in order, or a periodic cell's pieces."""
     if not periodic:
         expected = [course_name(j) for j in range(len(names))]
         if list(names) != expected:
@@ -164,7 +164,7 @@ def _name_failures(names: Sequence[str], n_courses: int, periodic: bool) -> list
     bad = [n or "(unnamed)" for n in names if not _PIECE.match(n)]
     if bad:
         out.append(
-            "solid names " + ", ".join(bad) + " are not a cell's pieces (course_NN, course_NN_pK, "
+            "solid names " + ", ".join(bad) + " are not a periodic cell's pieces (course_NN, course_NN_pK, "
             "course_NN_from_above, course_NN_from_below, each with _pK when split)"
         )
     doubled = sorted({n for n in names if names.count(n) > 1})
@@ -183,7 +183,7 @@ def _name_failures(names: Sequence[str], n_courses: int, periodic: bool) -> list
 
 
 def _cut_planes(shapes: Sequence[TopoDS_Shape], axis: int) -> list[float]:
-    """Where the solids' planar faces normal to ``axis`` lie (the cell's cut planes)."""
+    """Where the solids' planar faces normal to ``axis`` lie (the periodic cell's cut planes)."""
     return [
         float(f.offset * np.sign(f.normal[axis]))
         for shape in shapes
@@ -194,7 +194,7 @@ def _cut_planes(shapes: Sequence[TopoDS_Shape], axis: int) -> list[float]:
 
 @dataclass(frozen=True)
 class _CellCheck:
-    """The box found from a cell's cut planes, its paired cut faces and what failed."""
+    """The box found from a periodic cell's cut planes, its paired cut faces and what failed."""
 
     box: PeriodicBox | None
     cut_faces: int
@@ -219,18 +219,18 @@ def _check_cell(
         name = "XY"[axis]
         if not planes and axis == 0:
             return _CellCheck(
-                None, 0, 0.0, ["no solid has a planar face normal to X: a cell's yarns are cut at its X faces"]
+                None, 0, 0.0, ["no solid has a planar face normal to X: a periodic cell's yarns are cut at its X faces"]
             )
         a, b = (min(planes), max(planes)) if planes else (float(lo[axis]), float(lo[axis]) + period)
         if planes and abs(b - a - period) > FACE_MATCH * radius:
             failures.append(
                 f"the cut planes normal to {name} are {b - a:.9g} mm apart but the period is {period:.9g} mm: "
-                f"give the --pattern and {flag} the cell was built with"
+                f"give the --pattern and {flag} the periodic cell was built with"
             )
         elif lo[axis] < a - tol or hi[axis] > a + period + tol:
             failures.append(
-                f"the solids span {lo[axis]:.6g} to {hi[axis]:.6g} mm in {name}, past the cell's "
-                f"{a:.6g} to {a + period:.6g} mm: give the --pattern and {flag} the cell was built with"
+                f"the solids span {lo[axis]:.6g} to {hi[axis]:.6g} mm in {name}, past the periodic cell's "
+                f"{a:.6g} to {a + period:.6g} mm: give the --pattern and {flag} the periodic cell was built with"
             )
         corner.append(a)
     if failures:
@@ -285,7 +285,7 @@ def validate_step_file(
     the opposite plane, its translate by the period (as the build checks
     them: :func:`~knitcad.cad.periodic.face_partners`). A cell contained in
     its box cannot overlap the neighbouring cells' solids (their boxes
-    share only faces), so the booleans run within the cell.
+    share only faces), so the booleans run within the periodic cell.
 
     Raises :class:`StepReadError` (a :class:`~knitcad.errors.CadError`)
     when the file is missing, not STEP or unreadable (from :func:`read_step`);
@@ -305,7 +305,7 @@ def validate_step_file(
         failures.append(
             f"the file holds {len(entries)} solid{'s' if len(entries) != 1 else ''} "
             f"but the pattern has {n_courses} course{'s' if n_courses != 1 else ''}"
-            + (" (a cell holds at least one piece of each)" if periodic else "")
+            + (" (a periodic cell holds at least one piece of each)" if periodic else "")
         )
     names = [name for name, _ in entries]
     if any(names):

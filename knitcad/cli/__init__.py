@@ -4,7 +4,7 @@ May import: every other knitcad package. Commands::
 
     knitcad build   [PATTERN]        fabric.step / .iges / yarns.json (/ .glb / .html) / report.json / preview.png
     knitcad check   FILE.step        one valid closed solid per course, no overlaps
-    knitcad cells                    the eight optimized cells (energies, gaps, lengths)
+    knitcad cells                    the eight optimized unit cells (energies, gaps, lengths)
     knitcad report  report.json      human-readable summary of a report
     knitcad preview [PATTERN]        preview.png of the centrelines (no CAD); --html: the 3D page too
     knitcad view    DIR              open DIR's fabric.html (written from yarns.json if missing)

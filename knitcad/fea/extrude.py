@@ -125,7 +125,7 @@ class Break:
         Centreline parameter of the station (strictly inside the chain).
     axis : int, optional
         With an axis, the station's section lies in the plane
-        ``coordinate[axis] = centreline point's coordinate at u`` (a cell face
+        ``coordinate[axis] = centreline point's coordinate at u`` (a periodic cell face
         crossing the yarn obliquely) instead of the plane normal to the yarn:
         every node of it is moved along the yarn onto that plane, keeping its
         place in the section (so nodes on the circle stay on the tube), and

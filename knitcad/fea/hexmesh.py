@@ -121,7 +121,7 @@ class HexMesh(CourseMeshes[HexCourseMesh]):
         Time the meshing took.
     periodic : PeriodicPairs, optional
         A periodic cell's mesh (:func:`knitcad.fea.periodic.mesh_periodic_cell`):
-        its node pairs on opposite faces; each course is then a piece of the cell.
+        its node pairs on opposite faces; each course is then a piece of the periodic cell.
     """
 
     nodes: FloatArray

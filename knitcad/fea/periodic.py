@@ -2,7 +2,7 @@
 
 A periodic cell (:mod:`knitcad.solve.periodic_box`) holds each course over one
 X period, cut where it leaves the box in Y. Its mesh is built so that every
-node on a cell face has a partner on the opposite face at exactly the period
+node on a periodic cell face has a partner on the opposite face at exactly the period
 translation, by construction rather than by matching within a tolerance:
 
 - Each course is swept once over its whole X period, apex to apex
@@ -15,7 +15,7 @@ translation, by construction rather than by matching within a tolerance:
   the plane ``y = y0 + k py``: each of its nodes is moved along the yarn onto
   the plane (nodes on the circle stay on the tube), the neighbouring sections
   tilted part of the way.
-- The extrusion is then split at those sections into the cell's pieces, each
+- The extrusion is then split at those sections into the periodic cell's pieces, each
   translated by ``-source py`` into the box (the same pieces, names and order
   as the STEP solids: :func:`~knitcad.solve.periodic_box.centreline_pieces`).
   The two pieces either side of a cut hold copies of one section, so the
@@ -89,7 +89,7 @@ def mesh_periodic_cell(
     Returns
     -------
     HexMesh
-        One course per piece of the cell (named as the STEP solids), with
+        One course per piece of the periodic cell (named as the STEP solids), with
         ``periodic`` holding the node pairs.
 
     Raises
@@ -220,7 +220,7 @@ def periodic_cell_contact_pairs(
         if len(near) != 2:
             raise MeshError(
                 f"mesh: the designed contact at {np.round(point, 4).tolist()} lies between {len(near)} pieces "
-                "of the cell, not two"
+                "of the periodic cell, not two"
             )
         pairs.add((min(near), max(near)))
     return sorted(pairs)

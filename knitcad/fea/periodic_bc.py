@@ -36,7 +36,7 @@ PERIODIC_SPRING = 1e-2
 
 
 #: Reference nodes of a periodic deck: the displacement of each is the
-#: jump of the displacement across the cell along one period vector.
+#: jump of the displacement across the periodic cell along one period vector.
 REFERENCE_SETS = ("REF_X", "REF_Y")
 
 #: The node sets whose total reaction the periodic load cases print (the dependent nodes, the fixed node).
@@ -149,7 +149,7 @@ def _periodic_anchor_nodes(mesh: HexMesh, pairs: PeriodicPairs) -> tuple[int, np
         if course not in best or c.length > best[course][0]:
             best[course] = (c.length, pick)
     if not best:
-        raise MeshError("deck: every node of the periodic mesh lies on a cell face")
+        raise MeshError("deck: every node of the periodic mesh lies on a periodic cell face")
     order = sorted(best)
     anchors = [best[k][1] for k in order[1:]]
     for k in order:

@@ -53,7 +53,7 @@ class PeriodicPairs:
 
     @property
     def face_nodes(self) -> np.ndarray:
-        """Sorted indices of every node on a cell face (either side of a pair)."""
+        """Sorted indices of every node on a periodic cell face (either side of a pair)."""
         return np.unique(np.concatenate([self.x_pairs.ravel(), self.y_pairs.ravel()]))
 
     def as_dict(self) -> dict[str, Any]:

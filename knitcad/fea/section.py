@@ -6,7 +6,7 @@ and its interior filled by transfinite (Coons) interpolation, surrounded by
 of 4, at least 8). The core size, the bulge, the spacing along the core sides
 and the number of rings are chosen by a small search (:func:`section_layout`)
 that maximizes the smallest corner scaled Jacobian over the square root of
-the largest aspect ratio and the fourth root of the cell-area ratio.
+the largest aspect ratio and the fourth root of the quad-area ratio.
 
 For quadratic elements (``order=2``) the same grid is refined once: mid-edge
 nodes of the ring edges on the circle lie on the circle at the arc midpoints,
@@ -78,7 +78,7 @@ class SectionMesh:
     xy : (p, 2) float
         Node coordinates.
     quads : (q, 4) int
-        Corner nodes of each cell, counter-clockwise (seen from +T).
+        Corner nodes of each quad, counter-clockwise (seen from +T).
     mid : (q, 4) int
         Mid-edge nodes of edges 01, 12, 23, 30 (order 2), else -1.
     outer : (b,) int
@@ -205,7 +205,7 @@ def _build(layout: SectionLayout, order: int) -> SectionMesh:
                 outer.append(len(quads) - 1)
     quad_arr = np.array(quads, dtype=np.int64)
     mid = np.array(mids, dtype=np.int64) if r == 2 else np.full_like(quad_arr, -1)
-    if r == 2:  # drop the cell centres of the refined grid, which no element uses
+    if r == 2:  # drop the quad centres of the refined grid, which no element uses
         used = np.unique(np.concatenate([quad_arr.ravel(), mid.ravel()]))
         remap = np.full(pts.shape[0], -1, dtype=np.int64)
         remap[used] = np.arange(used.size)
@@ -312,7 +312,7 @@ def quad8_shape(xi: float, eta: float) -> tuple[FloatArray, FloatArray]:
 def section_properties(section: SectionMesh) -> tuple[float, float]:
     """Area and second moment of area (about a diameter) of the discrete unit section.
 
-    Integrated with the cells' own shape functions (4 x 4 Gauss points): the
+    Integrated with the quads' own shape functions (4 x 4 Gauss points): the
     polygon for ``order`` 1, the curved serendipity cells for ``order`` 2.
     The circle's values are pi and pi / 4.
     """

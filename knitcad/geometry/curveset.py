@@ -26,7 +26,7 @@ class CurvePiece:
     piece's segment 0 and whether the piece runs with (+1) or against (-1) the
     yarn -- used to skip pairs of segments that are neighbours along the yarn.
     ``active``: whether the piece's own energies count and its pairs are searched
-    (cell optimization: the cell's own two splines; replicas are passive).
+    (unit-cell optimization: the unit cell's own two splines; replicas are passive).
     ``label``: for reports.
     """
 

@@ -1,4 +1,4 @@
-"""On-disk cache of optimized cells, keyed by parameters, weights and geometry version.
+"""On-disk cache of optimized unit cells, keyed by parameters, weights and geometry version.
 
 Entries live under ``$KNITCAD_CACHE`` (default: the user
 cache directory, e.g. ``~/.cache/knitcad``). An entry is trusted only if it

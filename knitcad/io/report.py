@@ -99,7 +99,7 @@ def build_report(
     geometry : CentrelineReport
         The centreline measurements.
     cells_from_cache : bool
-        Whether the cells came from the cache.
+        Whether the unit cells came from the cache.
     cell_summaries : sequence of dict
         One summary per cell (:meth:`knitcad.solve.unit_cells.UnitCellResult.summary`).
     relaxation : RelaxResult or None

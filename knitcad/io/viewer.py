@@ -10,7 +10,7 @@ sweeps into tubes of radius R.
 
 The data block (:func:`page_data`) is a sequence of *states*, each a set of
 *views*: a fabric with free edges has one view (``fabric``, a tube per
-course); a periodic cell has two, ``cell`` (the pieces of yarn in the cell
+course); a periodic cell has two, ``cell`` (the pieces of yarn in the periodic cell
 box, each cut at the box by clipping planes) and ``tiled`` (the 3 x 3 tiling
 of whole yarns). One state is the fabric as built; more states (the strain
 steps of a stretch) are more entries of the same list, and the page shows a
@@ -84,7 +84,7 @@ PAGE_FORMAT_VERSION = 1
 DEFAULT_TRIANGLES = 300_000
 #: Tiles per side of a periodic cell's tiled view.
 TILES = 3
-#: Length (in R) by which a cell piece's tube runs on past each cut, beyond the
+#: Length (in R) by which a periodic cell piece's tube runs on past each cut, beyond the
 #: box face where the clipping plane cuts it: the cut at the steepest slope a
 #: Y face may make (:data:`knitcad.solve.periodic_box.MIN_SLOPE`, 0.35) leaves
 #: 2.7 R of the section on the far side.
@@ -201,10 +201,10 @@ def _overrun(chain: FloatArray, u: float, step: int, length: float) -> float:
 
 
 def _cell_tubes(fabric: FabricCentrelines, box: PeriodicBox) -> list[_Tube]:
-    """The pieces of the cell (:func:`knitcad.solve.periodic_box.centreline_pieces`), each run on past its cuts.
+    """The pieces of the periodic cell (:func:`knitcad.solve.periodic_box.centreline_pieces`), each run on past its cuts.
 
     The page cuts them at the box with clipping planes, so a cut face lies on
-    the box face, as the cell's solids do. The overrun (:data:`CUT_OVERRUN`
+    the box face, as the periodic cell's solids do. The overrun (:data:`CUT_OVERRUN`
     R past each end) uses the period chain continued one period either way.
     """
     periods = box.periods

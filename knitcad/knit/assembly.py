@@ -22,7 +22,7 @@ Edges, as chosen here and documented in the README:
   were pulled through them (a virtual row above, copy of the top row).
 
 A *periodic* fabric (``assemble(..., periodic=True)``) has none of these
-edges: the pattern is one repeat, the cells' contexts wrap around, and each
+edges: the pattern is one repeat, the unit cells' contexts wrap around, and each
 course is exactly one X period of an endless yarn.
 """
 
@@ -84,7 +84,7 @@ def _mirror_x(points: FloatArray, plane_x: float) -> FloatArray:
 def course_polygon(pattern: Pattern, cells: UnitCellSet, j: int, periodic: bool = False) -> FloatArray:
     """Catmull-Rom control polygon of course ``j``: (16 n + 3, 3) float.
 
-    ``periodic``: the cells' contexts wrap around (:func:`~knitcad.knit.unit_cells.placement`),
+    ``periodic``: the unit cells' contexts wrap around (:func:`~knitcad.knit.unit_cells.placement`),
     and the three nodes beyond the stitches (the phantom before the first
     sinker, the end sinker and the phantom after it) are the period's own
     nodes shifted by ``n W``: the curve at ``x + n W`` is the curve at ``x``.

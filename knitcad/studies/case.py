@@ -55,7 +55,7 @@ class CaseTask:
     rerun : bool
         Replace a case completed by an earlier run.
     use_cache : bool
-        Read and write the cell cache.
+        Read and write the unit-cell cache.
     """
 
     case: Case

@@ -1,7 +1,7 @@
 """A case's id: the hash of everything that makes its results.
 
 The pattern (as stitches, so ``jersey:2x2`` and ``kk;kk`` are one case), the
-parameters, the knitcad version, the cell geometry's version, the energy
+parameters, the knitcad version, the unit-cell geometry's version, the energy
 weights, the tolerances and the outputs asked for. Change any of them and the
 case runs again; change nothing and a finished case is not run twice.
 """

@@ -238,7 +238,7 @@ def run_study(
     rerun : bool
         Run every case again, even those complete in ``DIR``.
     use_cache : bool
-        Read and write the cell cache.
+        Read and write the unit-cell cache.
     force_size : bool
         Accept cases the size estimate refuses.
     progress : callable, optional
@@ -366,7 +366,7 @@ def sweep(
     rerun : bool
         Run the complete cases again too.
     use_cache : bool
-        Read and write the cell cache.
+        Read and write the unit-cell cache.
     force_size : bool
         Accept cases the size estimate refuses.
     progress : callable, optional

@@ -79,7 +79,7 @@ class PeriodicStep(LoadCase):
     - ``strain-xy``: simple shear H_xy = S: REF_Y u1 = S py, every other
       reference degree of freedom 0.
 
-    Out of the plane the cell is free (it has no period there); one node
+    Out of the plane the periodic cell is free (it has no period there); one node
     (``PBC_FIX``) is fixed in x, y, z against rigid translation. The
     reference nodes' displacements and the total reactions of the dependent,
     fixed and follower node sets are printed per increment.
@@ -137,7 +137,7 @@ class PeriodicStep(LoadCase):
         minutes), but the jersey 1 x 1 cell's lateral contraction, free and
         unresisted until its loops touch, then jumped by 0.74 in one
         increment: the yarn passed through its image (see
-        :data:`LOST_CONTACT_STRAIN`). Pass ``increment`` for a cell of several courses.
+        :data:`LOST_CONTACT_STRAIN`). Pass ``increment`` for a periodic cell of several courses.
         """
         return (0.05, 1.0, 1e-7, 0.1)
 
@@ -214,7 +214,7 @@ class PeriodicStep(LoadCase):
     def read_curve(self, result: CalculixResult, mesh: SolidMesh) -> CurveReading:
         """The macroscopic stress-strain curve, cut where a free strain shows the yarns passed through one another.
 
-        The stress is a reference node's reaction force over the cell's edge
+        The stress is a reference node's reaction force over the periodic cell's edge
         length across it (N/mm, per unit width of fabric), the reaction being
         the total constraint force of its equations (:attr:`stress_component`).
         ``balance`` is the largest of the fixed node's reaction and the forces
@@ -238,7 +238,7 @@ class PeriodicStep(LoadCase):
         )
 
     def curve(self, result: CalculixResult, periods: Periods) -> ForceStrainCurve:
-        """The whole curve of :meth:`read_curve` (not cut), for a cell of ``periods``."""
+        """The whole curve of :meth:`read_curve` (not cut), for a periodic cell of ``periods``."""
         ref, axis, across_name = self.stress_component
         across = periods.y if across_name == "y" else periods.x
         hist = result.history
