@@ -110,7 +110,7 @@ def test_cut_sections_lie_on_the_tube(periodic_cells) -> None:
 
 def test_contact_pairs_follow_the_designed_contacts(periodic_cells) -> None:
     cell = periodic_cells["jersey:2x2"]
-    points = np.array([c.point for c in cell.geometry.contacts])
+    points = np.array([c.point for c in cell.measurements.contacts])
     pairs = periodic_cell_contact_pairs(PeriodicCellInput(cell.yarns, cell.box.box, points), R)
     pieces = centreline_pieces(cell.yarns, cell.box.box)
     assert pairs and all(a < b < len(pieces) for a, b in pairs)

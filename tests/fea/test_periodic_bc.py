@@ -21,7 +21,7 @@ def test_periodic_deck_ties_every_pair_to_its_reference_node(jersey_cell, tmp_pa
     cell = jersey_cell
     box = cell.box.box
     mesh = mesh_periodic_cell(cell.yarns, box, R)
-    points = np.array([c.point for c in cell.geometry.contacts])
+    points = np.array([c.point for c in cell.measurements.contacts])
     inp = PeriodicCellInput(cell.yarns, box, points)
     deck = write_inp(
         mesh,
