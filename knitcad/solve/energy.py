@@ -8,7 +8,10 @@ term has its exact gradient with respect to the control points;
 Terms (R = yarn radius, D = 2 R + contact gap):
 
 * F_distance = sum over designed contacts ((d - D) / R)^2
-  + penetration * sum over close sample pairs (max(0, D - d) / R)^2.
+  + penetration * sum over close sample pairs hinge((D - d) / R), where
+  hinge(t) is max(0, t)^2 with its corner rounded over HINGE_WIDTH = 1e-3
+  (:func:`knitcad.solve.kernels.segments.hinge`: twice differentiable, for
+  the Newton minimizer).
   For a contact, d is the exact local minimum distance between the two
   centrelines near their crossing in the XY projection (Newton-refined closest
   points; by the envelope theorem its gradient is that of |C_a(u_a) - C_b(u_b)|
@@ -29,11 +32,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 
 from .._types import FloatArray, IntArray
 from ..geometry.curveset import CurveSet
 from ..geometry.spline import gauss_points
 from . import kernels
+from .minimize import Stationarity
 
 
 @dataclass(frozen=True)
@@ -55,6 +60,47 @@ class EnergyWeights:
 
 
 DEFAULT_WEIGHTS = EnergyWeights()
+
+#: Default tolerance of :func:`energy_stationarity`: the largest residual
+#: force on a control point, in units of alpha / R (see docs/minimizer.md).
+STATIONARITY_TOLERANCE = 1e-9
+
+
+def energy_stationarity(
+    radius: float, weights: EnergyWeights, tolerance: float = STATIONARITY_TOLERANCE
+) -> Stationarity:
+    """The stationarity criterion of the cost function: ``(R / alpha) max_i |dF/dx_i| <= tolerance``.
+
+    F is dimensionless and the free variables are control-point
+    coordinates (mm), so dF/dx is a force per unit of F and has units of
+    1/mm. A designed contact off its distance by delta pulls on its
+    control points with dF/dx ~ 2 alpha delta / R^2 (the derivative of
+    alpha ((d - D) / R)^2); R / alpha times the gradient is therefore
+    2 delta / R: the residual force expressed as the contact deviation
+    that would exert it, in R. It is the same number for any fabric size
+    (a max-norm, a per-coordinate force), any yarn radius (the geometry
+    scales with R; F is invariant under a uniform scaling, dF/dx scales as
+    1/R) and any weights (F scales with them, and so does alpha). The
+    derivation and the measurements that set the default are in
+    ``docs/minimizer.md``.
+
+    Parameters
+    ----------
+    radius : float
+        Yarn radius R (mm).
+    weights : EnergyWeights
+        The weights of the F being minimized (its alpha).
+    tolerance : float
+        Largest scaled gradient accepted.
+
+    Returns
+    -------
+    Stationarity
+        ``scale = R / alpha``.
+    """
+    return Stationarity(
+        tolerance=float(tolerance), scale=float(radius) / float(weights.alpha), meaning="(R / alpha) max |dF/dx|"
+    )
 
 
 @dataclass(frozen=True)
@@ -230,40 +276,18 @@ def total_energy(
     return energy_function(cs, contacts, radius, contact_distance, ell, weights)(x, with_terms)
 
 
-def energy_function(
+def _static_arguments(
     cs: CurveSet,
     contacts: tuple[Contact, ...],
     radius: float,
     contact_distance: float,
     ell: float,
-    weights: EnergyWeights = DEFAULT_WEIGHTS,
-) -> Callable[..., tuple[Any, ...]]:
-    """Return ``fun(x, with_terms=False) -> (f, grad[, terms])`` for one problem.
-
-    Its kernel arguments are prepared once (an optimizer calls it hundreds of
-    times). The terms, computed by :func:`knitcad.solve.kernels.energy` (R = radius,
-    D = contact_distance):
-
-    * contacts: ((d - D) / R)^2 per designed contact, d the minimum over the
-      window of :func:`contact_distances`. Its gradient is the envelope
-      theorem's (the gradient of |C_a(u_a) - C_b(u_b)| at the fixed minimizing
-      parameters), plus, where the minimum sits on an edge of its window that
-      is the crossing +- CONTACT_WINDOW (not a yarn end), the part from the
-      window moving with the crossing: implicit differentiation of
-      C_a,xy(u_a) = C_b,xy(u_b) gives du_cross = -J^-1 (W_a dP_a - W_b dP_b)_xy
-      with J = [C_a,xy', -C_b,xy'].
-    * interpenetration anywhere (designed contacts included): ``penetration``
-      times ((D - d) / R)^2 over sample pairs closer than D (a sum over sample
-      pairs is continuously differentiable, which the line search needs), and
-      over the exact local minima below D, for what falls between samples (a
-      minimum can appear or vanish below D, a small jump in F near the
-      optimum, which the restarts in ``minimize_energy`` get past).
-    * bending and the curvature barrier over the active segments, and the
-      length groups, by a 10-point Gauss rule per segment.
-    """
+    weights: EnergyWeights,
+) -> tuple[Any, ...]:
+    """The kernel arguments after the nodes, shared by :func:`kernels.energy` and :func:`kernels.hessian`."""
     pa, pb, ua, ub = _contact_arrays(contacts)
     w = weights
-    static = (
+    return (
         *cs.segment_tables,
         pa,
         pb,
@@ -290,6 +314,100 @@ def energy_function(
         _GW,
     )
 
+
+def node_hessian(band: FloatArray, cross_i: IntArray, cross_j: IntArray, cross_v: FloatArray) -> sp.csr_matrix:
+    """The symmetric (3 N, 3 N) sparse matrix of a Hessian in the kernels' storage (:mod:`.kernels.hessian`).
+
+    Parameters
+    ----------
+    band : (N, BAND, 3, 3) float
+        Upper-triangle blocks of nodes ``i`` and ``i + k``.
+    cross_i, cross_j : (m,) int
+        Farther blocks, ``cross_i < cross_j``.
+    cross_v : (m, 3, 3) float
+        Their values.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        Both triangles, duplicates summed, all-zero blocks dropped.
+    """
+    N, K = band.shape[:2]
+    ar = np.arange(3)
+    rows, cols, vals = [], [], []
+
+    def add(i: IntArray, j: IntArray, blocks: FloatArray, mirror: bool) -> None:
+        keep = np.abs(blocks).reshape(len(i), 9).max(axis=1) > 0.0
+        i, j, blocks = i[keep], j[keep], blocks[keep]
+        r = (3 * i[:, None, None] + ar[None, :, None]) + 0 * ar[None, None, :]
+        c = (3 * j[:, None, None] + ar[None, None, :]) + 0 * ar[None, :, None]
+        rows.append(r.ravel())
+        cols.append(c.ravel())
+        vals.append(blocks.ravel())
+        if mirror:
+            rows.append(c.ravel())
+            cols.append(r.ravel())
+            vals.append(blocks.ravel())
+
+    for k in range(K):
+        i = np.arange(N - k)
+        add(i, i + k, band[: N - k, k], mirror=k > 0)
+    if cross_i.size:
+        add(np.asarray(cross_i), np.asarray(cross_j), np.asarray(cross_v), mirror=True)
+    n = 3 * N
+    h = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n))
+    return h.tocsr()
+
+
+def pull_back_hessian(cs: CurveSet, h_nodes: sp.csr_matrix) -> Any:
+    """A Hessian over the nodes (3 N, 3 N) -> over the free variables (n, n): M^T H M.
+
+    Dense (an ndarray) when the curve set's affine map is dense (the cells:
+    a few dozen variables), else scipy sparse CSR.
+    """
+    m = cs.matrix
+    if sp.issparse(m):
+        return (m.T @ (h_nodes @ m)).tocsr()
+    m = np.asarray(m)
+    return np.asarray(m.T @ (h_nodes @ m))
+
+
+def energy_function(
+    cs: CurveSet,
+    contacts: tuple[Contact, ...],
+    radius: float,
+    contact_distance: float,
+    ell: float,
+    weights: EnergyWeights = DEFAULT_WEIGHTS,
+) -> Callable[..., tuple[Any, ...]]:
+    """Return ``fun(x, with_terms=False) -> (f, grad[, terms])`` for one problem.
+
+    Its kernel arguments are prepared once (an optimizer calls it hundreds of
+    times). The terms, computed by :func:`knitcad.solve.kernels.energy` (R = radius,
+    D = contact_distance):
+
+    * contacts: ((d - D) / R)^2 per designed contact, d the minimum over the
+      window of :func:`contact_distances`. Its gradient is the envelope
+      theorem's (the gradient of |C_a(u_a) - C_b(u_b)| at the fixed minimizing
+      parameters), plus, where the minimum sits on an edge of its window that
+      is the crossing +- CONTACT_WINDOW (not a yarn end), the part from the
+      window moving with the crossing: implicit differentiation of
+      C_a,xy(u_a) = C_b,xy(u_b) gives du_cross = -J^-1 (W_a dP_a - W_b dP_b)_xy
+      with J = [C_a,xy', -C_b,xy'].
+    * interpenetration anywhere (designed contacts included): ``penetration``
+      times hinge((D - d) / R) over sample pairs closer than D (the square
+      of the depth, its corner at d = D rounded over 1e-3 R so that F is
+      twice differentiable there: a designed contact sits at d = D, where
+      the plain square's curvature jumps from 0 to 2; see
+      :func:`knitcad.solve.kernels.segments.hinge`), and over the exact
+      local minima below D, for what falls between samples (a minimum can
+      appear or vanish below D, a small jump in F, which the trust region
+      of the minimizer steps around).
+    * bending and the curvature barrier over the active segments, and the
+      length groups, by a 10-point Gauss rule per segment.
+    """
+    static = _static_arguments(cs, contacts, radius, contact_distance, ell, weights)
+
     def fun(x: FloatArray, with_terms: bool = False) -> tuple[Any, ...]:
         f, G, t = kernels.energy(cs.nodes(x), *static)
         grad = cs.pull_back(G)
@@ -307,3 +425,48 @@ def energy_function(
         return float(f), grad, terms
 
     return fun
+
+
+def hessian_function(
+    cs: CurveSet,
+    contacts: tuple[Contact, ...],
+    radius: float,
+    contact_distance: float,
+    ell: float,
+    weights: EnergyWeights = DEFAULT_WEIGHTS,
+) -> Callable[[FloatArray], Any]:
+    """Return ``hess(x)``: the Hessian of :func:`energy_function`'s F with respect to the free variables.
+
+    ``hess(x)`` is an (n, n) scipy sparse CSR matrix (an ndarray for a
+    dense affine map). Term by term (:func:`knitcad.solve.kernels.hessian`):
+
+    * bending and the curvature barrier: exact, from the second derivatives
+      of |C' x C''|^2 / |C'|^5 and |C' x C''|^2 / |C'|^6 with respect to
+      C' and C'' at every Gauss point;
+    * the length groups: exact, 2 gamma / L0^2 grad L grad L^T plus
+      2 gamma (L - L0) / L0^2 times the Hessian of L;
+    * a distance d between closest points (designed contacts, the exact
+      minima of the interpenetration term): e'' grad d grad d^T + e' d2d,
+      with the closest points' motion with the control points included by
+      implicit differentiation of dd/du = 0 (a parameter on the bound of its
+      interval stays there). Exact where the minimum lies inside its
+      window; where it sits on the edge of a contact's window, the window is
+      taken as fixed (its motion with the crossing, a first-order effect
+      kept in the gradient, is left out here);
+    * interpenetration over sample pairs: exact (the samples are at fixed
+      parameters).
+
+    F is not twice differentiable everywhere: the squared hinges
+    (interpenetration, the curvature barrier) have a second derivative that
+    jumps where they switch on, and an exact minimum below D can appear or
+    vanish. The Hessian is then the one of the side the point is on; the
+    trust region of :func:`knitcad.solve.minimize.minimize` takes care of
+    the rest.
+    """
+    static = _static_arguments(cs, contacts, radius, contact_distance, ell, weights)
+
+    def hess(x: FloatArray) -> Any:
+        band, ci, cj, cv = kernels.hessian(cs.nodes(x), *static)
+        return pull_back_hessian(cs, node_hessian(band, ci, cj, cv))
+
+    return hess

@@ -1,42 +1,176 @@
-"""The L-BFGS-B driver shared by cell optimization and fabric relaxation.
+"""The one minimizer of knitcad: trust-region Newton on a sparse Hessian, to a stated stationarity.
 
-scipy's L-BFGS-B on ``fun(x) -> (f, grad)`` with ``jac=True``, restarted from
-the point reached when a line search fails, and optionally stopped early by a
-caller's geometric convergence test.
+Every centreline knitcad writes (the eight unit cells, free-edge and periodic
+relaxation) and the mechanics stage's equilibria come out of
+:func:`minimize`. The problem is given as
+
+* ``fun(x) -> (f, grad)``: the objective and its gradient (n,), scipy's
+  ``jac=True`` form;
+* ``hess(x) -> H``: its Hessian, (n, n), a scipy sparse matrix or a dense
+  ndarray, symmetric (it may be indefinite away from a minimum);
+* a :class:`Stationarity`: converged means ``scale * max_i |w_i g_i| <=
+  tolerance`` -- a residual force, never "the optimizer stopped".
+
+The method (``method="newton"``): Newton steps with Levenberg-Marquardt
+damping, a trust region in the damping parameter. Each iteration solves
+``(H + mu Dm) p = -g`` by a Cholesky factorization, ``Dm`` the diagonal of
+``|H|`` (Marquardt's scaling: the damping is dimensionless, so variables of
+different units -- positions, angles -- are damped alike); a factorization
+that fails (H + mu Dm not positive definite, where H is indefinite) raises
+mu before any evaluation. The step is accepted when the actual decrease of
+F is at least ``eta`` times the decrease the quadratic model predicts;
+mu then falls (Nielsen's rule, ``mu *= max(1/3, 1 - (2 rho - 1)^3)``), and
+rises by a doubling factor when it is not. Far from the minimum mu is
+large and the steps are short, scaled gradient steps; near it mu -> 0 and
+the steps are Newton's, which converge quadratically.
+
+Why this method (the measurements are in ``docs/minimizer.md``): the
+energies here have a few very soft directions (a periodic jersey cell's legs
+slide in X against bending alone) beside stiff contacts, a condition number
+of 1e7 and more, on which L-BFGS-B crawls (jersey 1 x 1: 6,600 iterations to
+its minimum) and on which Krylov methods (scipy's trust-krylov, trust-ncg)
+need hundreds of Hessian products per step; a sparse Cholesky factorization
+costs a few gradient evaluations, is exact whatever the condition number, and
+says when H is not positive definite.
+
+Non-smooth objectives: F needs to be continuously differentiable (C1) for
+the ratio test and the quadratic model to mean anything. Squared hinges
+(max(0, t)^2) are fine: their second derivative jumps, the model is then
+first-order accurate across the kink, and the ratio test shortens the step.
+A jump in F itself (a term that appears or vanishes) can block the run: no
+step across it lowers F enough. The run then ends without converging, and
+says so (``converged`` False, the message naming the cause); do not put
+non-C1 terms (absolute values, plain max) into an objective, smooth them.
+
+``method="l-bfgs-b"`` runs scipy's L-BFGS-B (gradient only, no Hessian) to
+the same stationarity test, for callers without second derivatives.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import minimize
+import scipy.linalg
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.optimize import minimize as scipy_minimize
 from threadpoolctl import threadpool_limits
 
 from .._types import FloatArray
 
 #: ``fun(x) -> (f, grad)``: the objective and its gradient (n,).
 Objective = Callable[[FloatArray], tuple[float, FloatArray]]
-#: ``stop(x, f) -> reason or None``: a convergence test asked during the run.
-StopTest = Callable[[FloatArray, float], "str | None"]
+#: ``hess(x) -> H``: the (n, n) Hessian, scipy sparse or dense.
+Hessian = Callable[[FloatArray], Any]
+#: ``callback(x, f, grad)``, called after every accepted step.
+Callback = Callable[[FloatArray, float, FloatArray], None]
 
-#: L-BFGS-B settings. The energy has near-flat directions (a control point
-#: sliding along its curve barely changes the shape), so the run stops on the
-#: relative change of F, far below what changes the geometry (contacts settle
-#: within 1e-4 R long before).
-LBFGS_OPTIONS: dict[str, float] = {"maxiter": 1500, "maxcor": 30, "ftol": 1e-7, "gtol": 1e-6}
 
-#: Restarts allowed after a failed line search ("ABNORMAL"): the interpenetration
-#: term's exact minima can make F jump slightly where a minimum vanishes; a
-#: fresh start from the point reached (new curvature memory) gets past it.
-MAX_RESTARTS = 4
+@dataclass(frozen=True)
+class Stationarity:
+    """When a minimization has converged.
+
+    The stationarity measure of a gradient g (n,) is
+    ``scale * max_i |w_i g_i|`` (``w`` = ``variable_weights``, 1 when
+    None); the run has converged when it is at or below ``tolerance``. A
+    max-norm, so it does not grow with the number of variables; ``scale``
+    makes it dimensionless (for knitcad's cost function
+    :func:`knitcad.solve.energy.energy_stationarity`: R / alpha, see
+    ``docs/minimizer.md``; for a mechanics problem in N and mm: one over a
+    reference force).
+
+    Attributes
+    ----------
+    tolerance : float
+        The largest scaled gradient accepted.
+    scale : float
+        Factor on the gradient's max-norm.
+    variable_weights : (n,) float, optional
+        Per-variable factors (e.g. a lever arm for a rotation variable, so
+        that its gradient is a force like the others').
+    meaning : str
+        What the scaled gradient is, for reports.
+    """
+
+    tolerance: float = 1e-8
+    scale: float = 1.0
+    variable_weights: FloatArray | None = field(default=None, compare=False)
+    meaning: str = "max |dF/dx|"
+
+    def measure(self, grad: FloatArray) -> float:
+        """The stationarity measure of ``grad`` (n,)."""
+        g = np.asarray(grad, dtype=float)
+        if self.variable_weights is not None:
+            g = g * self.variable_weights
+        return float(self.scale * np.abs(g).max()) if g.size else 0.0
+
+    def met(self, grad: FloatArray) -> bool:
+        """Whether ``grad`` is stationary to the tolerance."""
+        return self.measure(grad) <= self.tolerance
+
+    def as_dict(self) -> dict[str, Any]:
+        """Return the criterion as report.json states it."""
+        return {"tolerance": self.tolerance, "scale": self.scale, "meaning": self.meaning}
+
+
+@dataclass(frozen=True)
+class NewtonOptions:
+    """Settings of the trust-region Newton method (see the module notes).
+
+    Attributes
+    ----------
+    max_iterations : int
+        Accepted steps at most.
+    max_evaluations : int
+        Evaluations of ``fun`` at most.
+    initial_damping : float
+        mu at the start (dimensionless: relative to the diagonal of H).
+    eta : float
+        Least ratio of actual to predicted decrease for a step to be accepted.
+    max_step : float or None
+        Largest ``|p_i|`` of a step (in the variables' units, after
+        ``step_weights``); a longer one is treated as rejected and mu rises.
+        None: no cap.
+    step_weights : (n,) float, optional
+        Per-variable factors for ``max_step`` (default 1).
+    max_damping : float
+        mu above which no step is found: the run ends (not converged unless
+        stationary).
+    solver : str
+        Linear solver of ``(H + mu Dm) p = -g``: ``"auto"`` (dense Cholesky
+        for n <= :data:`DENSE_LIMIT`, else sparse), ``"dense"``, ``"sparse"``
+        (SuperLU on the symmetric pattern, positive definiteness read from
+        its pivots).
+    """
+
+    max_iterations: int = 500
+    max_evaluations: int = 5000
+    initial_damping: float = 1e-3
+    eta: float = 1e-4
+    max_step: float | None = None
+    step_weights: FloatArray | None = field(default=None, compare=False)
+    max_damping: float = 1e12
+    solver: str = "auto"
+
+
+_DEBUG = bool(os.environ.get("KNITCAD_MINIMIZE_DEBUG"))
+
+#: Smallest non-zero damping tried.
+MU_MIN = 1e-8
+
+#: Variables up to which the Newton system is solved dense (LAPACK Cholesky).
+DENSE_LIMIT = 1500
 
 
 @dataclass(frozen=True)
 class MinimizeResult:
-    """Outcome of :func:`minimize_energy`.
+    """Outcome of :func:`minimize`.
 
     Attributes
     ----------
@@ -44,26 +178,376 @@ class MinimizeResult:
         The point reached.
     fun : float
         F there.
-    nit, nfev : int
-        Iterations and evaluations over all runs.
-    success : bool
-        Converged: scipy's verdict of the last run, or the stop test's.
+    gradient_norm : float
+        The stationarity measure there (:meth:`Stationarity.measure`).
+    tolerance : float
+        The tolerance it is held to.
+    converged : bool
+        ``gradient_norm <= tolerance``.
     message : str
-        scipy's message, or the stop test's reason prefixed ``CONVERGENCE:``.
+        How the run ended.
+    method : str
+        ``"newton"`` (trust-region Newton, sparse Hessian) or ``"l-bfgs-b"``.
+    nit, nfev, nhev : int
+        Iterations (accepted steps), evaluations of ``fun`` and of ``hess``.
+    seconds : float
+        Time taken.
+    stationarity : Stationarity
+        The criterion.
+    last_step : float
+        max |p_i| of the last accepted step (for Newton near the minimum, an
+        estimate of the distance to it).
     restarts : int
-        Runs started after a failed line search.
+        Runs started over (L-BFGS-B after a failed line search).
     stopped : bool
-        Whether the caller's stop test ended the run (then ``success``).
+        Whether a caller's test ended the run (no longer used; kept for readers).
+    trace : tuple of (int, float, float)
+        (evaluations, F, gradient_norm) after every accepted step.
     """
 
     x: FloatArray
     fun: float
-    nit: int
-    nfev: int
-    success: bool
+    gradient_norm: float
+    tolerance: float
+    converged: bool
     message: str
-    restarts: int
+    method: str = "newton"
+    nit: int = 0
+    nfev: int = 0
+    nhev: int = 0
+    seconds: float = 0.0
+    stationarity: Stationarity = field(default_factory=Stationarity)
+    last_step: float = math.nan
+    restarts: int = 0
     stopped: bool = False
+    trace: tuple[tuple[int, float, float], ...] = field(default=(), repr=False)
+
+    @property
+    def success(self) -> bool:
+        """Same as :attr:`converged` (the name of scipy's result)."""
+        return self.converged
+
+    def summary(self) -> dict[str, Any]:
+        """Return the run as report.json states it (every minimization: the same keys)."""
+        return {
+            "method": self.method,
+            "iterations": self.nit,
+            "evaluations": self.nfev,
+            "hessian_evaluations": self.nhev,
+            "final_energy": self.fun,
+            "gradient_norm": self.gradient_norm,
+            "tolerance": self.tolerance,
+            "converged": self.converged,
+            "message": self.message,
+            "seconds": self.seconds,
+        }
+
+
+class _Factor:
+    """A Cholesky-like factorization of a symmetric matrix, or None where it is not positive definite."""
+
+    def __init__(self, a: Any, solver: str) -> None:
+        self.solve: Callable[[FloatArray], FloatArray] | None = None
+        if solver == "dense":
+            dense = a.toarray() if sp.issparse(a) else np.asarray(a)
+            try:
+                c = scipy.linalg.cho_factor(dense, check_finite=False)
+            except np.linalg.LinAlgError:
+                return
+            self.solve = lambda b: scipy.linalg.cho_solve(c, b, check_finite=False)
+            return
+        # SuperLU with symmetric ordering and diagonal pivots only: then
+        # U's diagonal holds the pivots of an LDL^T factorization, and the
+        # matrix is positive definite exactly when they all are.
+        csc = sp.csc_matrix(a)
+        try:
+            lu = spla.splu(
+                csc,
+                permc_spec="MMD_AT_PLUS_A",
+                diag_pivot_thresh=0.0,
+                options={"SymmetricMode": True},
+            )
+        except RuntimeError:  # exactly singular
+            return
+        if not (np.all(lu.perm_r == lu.perm_c) and np.all(lu.U.diagonal() > 0.0)):
+            return
+        self.solve = lu.solve
+
+
+def _diagonal(h: Any) -> FloatArray:
+    return np.asarray(h.diagonal() if sp.issparse(h) else np.diag(h), dtype=float)
+
+
+def _shifted(h: Any, shift: FloatArray) -> Any:
+    if sp.issparse(h):
+        return (h + sp.diags(shift)).tocsc()
+    out = np.array(h, dtype=float)
+    out[np.diag_indices_from(out)] += shift
+    return out
+
+
+def _hess_vec(h: Any, p: FloatArray) -> FloatArray:
+    return np.asarray(h @ p).reshape(-1)
+
+
+def minimize(
+    fun: Objective,
+    x0: FloatArray,
+    hess: Hessian | None = None,
+    *,
+    stationarity: Stationarity | None = None,
+    options: NewtonOptions | None = None,
+    method: str = "newton",
+    callback: Callback | None = None,
+) -> MinimizeResult:
+    """Minimize ``fun`` from ``x0`` until it is stationary (see the module notes).
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(x) -> (f, grad)``, grad (n,).
+    x0 : (n,) float
+        Start point.
+    hess : callable, optional
+        ``hess(x) -> H`` (n, n), sparse or dense, symmetric; required for
+        ``method="newton"``.
+    stationarity : Stationarity, optional
+        The convergence criterion (default: ``Stationarity()``, the raw
+        max-norm below 1e-8).
+    options : NewtonOptions, optional
+        Settings of the Newton method (L-BFGS-B uses ``max_iterations`` and
+        ``max_evaluations``).
+    method : str
+        ``"newton"`` or ``"l-bfgs-b"``.
+    callback : callable, optional
+        ``callback(x, f, grad)`` after every accepted step.
+
+    Returns
+    -------
+    MinimizeResult
+        The point reached, whether it is stationary, and how the run went.
+
+    Raises
+    ------
+    ValueError
+        An unknown method, or Newton without ``hess``.
+    """
+    crit = stationarity if stationarity is not None else Stationarity()
+    opts = options if options is not None else NewtonOptions()
+    if method == "l-bfgs-b":
+        return _lbfgsb(fun, np.asarray(x0, dtype=float), crit, opts, callback)
+    if method != "newton":
+        raise ValueError(f"unknown method {method!r}: use 'newton' or 'l-bfgs-b'")
+    if hess is None:
+        raise ValueError("method 'newton' needs hess(x); without second derivatives use method='l-bfgs-b'")
+    # One BLAS thread: the dense systems are small, and threads spinning on
+    # small updates slowed the L-BFGS-B relaxations threefold on 2 busy cores.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _newton(fun, hess, np.asarray(x0, dtype=float), crit, opts, callback)
+
+
+def _newton(
+    fun: Objective,
+    hess: Hessian,
+    x0: FloatArray,
+    crit: Stationarity,
+    opts: NewtonOptions,
+    callback: Callback | None,
+) -> MinimizeResult:
+    t0 = time.perf_counter()
+    x = x0.copy()
+    f, g = fun(x)
+    f = float(f)
+    nfev, nhev, nit = 1, 0, 0
+    n = x.size
+    solver = opts.solver if opts.solver != "auto" else ("dense" if n <= DENSE_LIMIT else "sparse")
+    mu = float(opts.initial_damping)
+    radius = math.inf if opts.max_step is None else float(opts.max_step)
+    gnorm = crit.measure(g)
+    trace = [(nfev, f, gnorm)]
+    last_step = math.nan
+    message = ""
+    tiny = 8.0 * np.finfo(float).eps
+    sw = opts.step_weights
+    factorizations = 0
+    while True:
+        if gnorm <= crit.tolerance:
+            message = f"stationary: gradient {gnorm:.3g} <= {crit.tolerance:.3g} ({crit.meaning})"
+            break
+        if nit >= opts.max_iterations or nfev >= opts.max_evaluations:
+            message = f"stopped after {nit} iterations and {nfev} evaluations, gradient {gnorm:.3g} above {crit.tolerance:.3g}"
+            break
+        h = hess(x)
+        nhev += 1
+        dm = np.abs(_diagonal(h))
+        dm = np.maximum(dm, 1e-12 * max(float(dm.max()) if dm.size else 1.0, 1e-300))
+        # The least damping (0 first, then the last one's quarter and up by
+        # fours) that makes H + mu Dm positive definite: the Newton step of
+        # the convexified model.
+        mu = mu / 4.0 if mu / 4.0 >= MU_MIN else 0.0
+        p = None
+        while mu <= opts.max_damping:
+            factor = _Factor(_shifted(h, mu * dm) if mu > 0.0 else h, solver)
+            factorizations += 1
+            if factor.solve is not None:
+                p = -np.asarray(factor.solve(g)).reshape(-1)
+                break
+            if _DEBUG:
+                print(f"  it {nit} mu {mu:.2e} not positive definite")
+            mu = max(4.0 * mu, MU_MIN)
+        if p is None:
+            message = f"H + mu D is not positive definite up to mu = {opts.max_damping:g}; gradient {gnorm:.3g}"
+            break
+        hp = _hess_vec(h, p)
+        gp, php = float(g @ p), float(p @ hp)
+        accepted = False
+        while nfev < opts.max_evaluations:
+            # The step along the Newton direction, cut back to the radius.
+            length = float(np.abs(p if sw is None else p * sw).max()) if n else 0.0
+            t = 1.0 if length <= radius else radius / length
+            step = t * p
+            predicted = -(t * gp + 0.5 * t * t * php)
+            x_new = x + step
+            f_new, g_new = fun(x_new)
+            f_new = float(f_new)
+            nfev += 1
+            actual = f - f_new
+            if not np.isfinite(f_new):
+                rho = -math.inf
+            elif predicted <= tiny * max(abs(f), 1.0):
+                # At F's precision limit the ratio is noise: take the step if
+                # it does not raise F beyond rounding and lowers the gradient.
+                ok = crit.measure(g_new) < gnorm and actual >= -tiny * max(abs(f), 1.0)
+                rho = 1.0 if ok else -math.inf
+            else:
+                rho = actual / predicted
+            if _DEBUG:
+                print(
+                    f"  it {nit} mu {mu:.2e} |p| {t * length:.2e} radius {radius:.2e} pred {predicted:.3e} "
+                    f"act {actual:.3e} rho {rho:.3f} g {crit.measure(g_new):.2e}"
+                )
+            if rho < 0.25:
+                radius = 0.25 * t * length
+            elif rho > 0.75 and t < 1.0:
+                radius = min(3.0 * radius, math.inf if opts.max_step is None else float(opts.max_step))
+            if rho > opts.eta:
+                accepted = True
+                x, f, g = x_new, f_new, g_new
+                last_step = t * length
+                break
+            if t * length <= 1e-15 * (1.0 + float(np.abs(x).max())):
+                break
+        if not accepted:
+            message = (
+                f"no step lowers F (step {radius:.3g}): F is not smooth here or at its precision limit; "
+                f"gradient {gnorm:.3g} above {crit.tolerance:.3g}"
+            )
+            break
+        nit += 1
+        gnorm = crit.measure(g)
+        trace.append((nfev, f, gnorm))
+        if callback is not None:
+            callback(x, f, g)
+    return MinimizeResult(
+        x=x,
+        fun=f,
+        gradient_norm=gnorm,
+        tolerance=crit.tolerance,
+        converged=gnorm <= crit.tolerance,
+        message=message,
+        method="newton",
+        nit=nit,
+        nfev=nfev,
+        nhev=nhev,
+        seconds=time.perf_counter() - t0,
+        stationarity=crit,
+        last_step=last_step,
+        trace=tuple(trace),
+    )
+
+
+#: Restarts of L-BFGS-B allowed after a failed line search.
+MAX_RESTARTS = 4
+
+
+def _lbfgsb(
+    fun: Objective, x0: FloatArray, crit: Stationarity, opts: NewtonOptions, callback: Callback | None
+) -> MinimizeResult:
+    """Run scipy's L-BFGS-B, stopped by the stationarity test, restarted after a failed line search."""
+    t0 = time.perf_counter()
+    state: dict[str, Any] = {"nfev": 0, "best": None}
+    trace: list[tuple[int, float, float]] = []
+
+    def counted(x: FloatArray) -> tuple[float, FloatArray]:
+        f, g = fun(x)
+        state["nfev"] += 1
+        if crit.met(g):
+            state["best"] = (x.copy(), float(f), np.asarray(g).copy())
+            raise StopIteration
+        return f, g
+
+    x = x0
+    nit, restart, message = 0, 0, ""
+    for restart in range(MAX_RESTARTS + 1):  # noqa: B007 (read after the loop)
+        with threadpool_limits(limits=1, user_api="blas"):
+            try:
+                res = scipy_minimize(
+                    counted,
+                    x,
+                    jac=True,
+                    method="L-BFGS-B",
+                    options={
+                        "maxiter": max(opts.max_iterations - nit, 1),
+                        "maxfun": max(opts.max_evaluations - state["nfev"], 1),
+                        "maxcor": 30,
+                        "ftol": 0.0,
+                        "gtol": 0.0,
+                    },
+                )
+            except StopIteration:
+                break
+        nit += int(res.nit)
+        x = res.x
+        message = str(res.message)
+        if nit >= opts.max_iterations or state["nfev"] >= opts.max_evaluations or "ABNORMAL" not in message:
+            break
+    if state["best"] is not None:
+        x, f, g = state["best"]
+    else:
+        f, g = fun(x)
+        state["nfev"] += 1
+    gnorm = crit.measure(g)
+    trace.append((state["nfev"], float(f), gnorm))
+    if callback is not None:
+        callback(x, float(f), g)
+    converged = gnorm <= crit.tolerance
+    if converged:
+        message = f"stationary: gradient {gnorm:.3g} <= {crit.tolerance:.3g} ({crit.meaning})"
+    else:
+        message = f"L-BFGS-B ended ({message}) with the gradient {gnorm:.3g} above {crit.tolerance:.3g}"
+    return MinimizeResult(
+        x=np.asarray(x, dtype=float),
+        fun=float(f),
+        gradient_norm=gnorm,
+        tolerance=crit.tolerance,
+        converged=converged,
+        message=message,
+        method="l-bfgs-b",
+        nit=nit,
+        nfev=state["nfev"],
+        nhev=0,
+        seconds=time.perf_counter() - t0,
+        stationarity=crit,
+        restarts=restart,
+        trace=tuple(trace),
+    )
+
+
+#: L-BFGS-B settings of :func:`minimize_energy` (the driver before issue 22).
+LBFGS_OPTIONS: dict[str, float] = {"maxiter": 1500, "maxcor": 30, "ftol": 1e-7, "gtol": 1e-6}
+
+#: ``stop(x, f) -> reason or None``: a convergence test asked during a :func:`minimize_energy` run.
+StopTest = Callable[[FloatArray, float], "str | None"]
 
 
 def minimize_energy(
@@ -73,27 +557,14 @@ def minimize_energy(
     check_every: int = 20,
     **options: float,
 ) -> MinimizeResult:
-    """Minimize ``fun`` with L-BFGS-B, restarting after failed line searches.
+    """The L-BFGS-B driver the cells and the relaxation used before :func:`minimize` (to be removed).
 
-    Parameters
-    ----------
-    fun : callable
-        ``fun(x) -> (f, grad)``.
-    x0 : (n,) float
-        Start point.
-    stop : callable, optional
-        ``stop(x, f) -> str | None``, asked every ``check_every`` iterations;
-        a reason ends the run as converged.
-    check_every : int
-        Iterations between stop tests.
-    **options : float
-        Override :data:`LBFGS_OPTIONS`.
-
-    Returns
-    -------
-    MinimizeResult
-        The point reached and how.
+    scipy's L-BFGS-B on ``fun``, restarted from the point reached when a line
+    search fails, and stopped early by the caller's ``stop(x, f)`` (asked
+    every ``check_every`` iterations); its ``converged`` is scipy's verdict
+    or the stop test's, not stationarity.
     """
+    t0 = time.perf_counter()
     opts = {**LBFGS_OPTIONS, **options}
     x, nit, nfev = np.asarray(x0, dtype=float), 0, 0
     f_prev: float | None = None
@@ -111,11 +582,8 @@ def minimize_energy(
 
     restart = 0
     for restart in range(MAX_RESTARTS + 1):  # noqa: B007 (read after the loop)
-        # One BLAS thread: L-BFGS-B's updates are small (n of a few thousand),
-        # and OpenBLAS threads spinning on them made the paper's relaxation
-        # three times slower (7.3 s against 2.4 s on 2 busy cores).
         with threadpool_limits(limits=1, user_api="blas"):
-            res = minimize(fun, x, jac=True, method="L-BFGS-B", options=opts, callback=callback)
+            res = scipy_minimize(fun, x, jac=True, method="L-BFGS-B", options=opts, callback=callback)
         nit += int(res.nit)
         nfev += int(res.nfev)
         x = res.x
@@ -125,20 +593,22 @@ def minimize_energy(
             break
         if success or "ABNORMAL" not in message:
             break
-        # A line search that fails again from a fresh start without lowering F
-        # (relative change below ftol) is at the precision limit of F: no
-        # descent is left to find, which is convergence.
         if f_prev is not None and f_prev - res.fun <= opts["ftol"] * max(abs(f_prev), 1.0):
             success, message = True, "CONVERGENCE: no further decrease of F (line search at precision limit)"
             break
         f_prev = float(res.fun)
+    gnorm = float(np.abs(res.jac).max()) if np.size(res.jac) else 0.0
     return MinimizeResult(
         x=x,
         fun=float(res.fun),
+        gradient_norm=gnorm,
+        tolerance=math.nan,
+        converged=success,
+        message=message,
+        method="l-bfgs-b",
         nit=nit,
         nfev=nfev,
-        success=success,
-        message=message,
+        seconds=time.perf_counter() - t0,
         restarts=restart,
         stopped=stopped,
     )

@@ -395,15 +395,11 @@ def _relax(
         if stop(res.x, res.fun):
             break
         more = minimize_energy(objective, res.x, stop=stop, check_every=10, **options)
-        res = MinimizeResult(
-            x=more.x,
-            fun=more.fun,
+        res = replace(
+            more,
             nit=res.nit + more.nit,
             nfev=res.nfev + more.nfev,
-            success=more.success,
-            message=more.message,
             restarts=res.restarts + more.restarts,
-            stopped=more.stopped,
         )
     res = replace(res, x=scale * res.x)
     _, _, e1 = fun(res.x, True)

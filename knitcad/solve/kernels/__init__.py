@@ -56,11 +56,13 @@ try:
     from .closest import close_pairs, close_pairs_among, refine_one
     from .contacts import contact_minima, crossings
     from .energy import T_BENDING, T_CONTACT, T_CURVATURE, T_LENGTH, T_PENETRATION, energy, group_lengths
+    from .hessian import BAND, hessian
     from .segments import MIN_YARN_SEPARATION, POWER, coefficients, polyline_crossings, segment_boxes
 finally:
     _config.CACHE_DIR = _saved_cache_dir
 
 __all__ = [
+    "BAND",
     "MIN_YARN_SEPARATION",
     "POWER",
     "T_BENDING",
@@ -75,6 +77,7 @@ __all__ = [
     "crossings",
     "energy",
     "group_lengths",
+    "hessian",
     "polyline_crossings",
     "refine_one",
     "segment_boxes",

@@ -11,8 +11,10 @@ from numba import njit
 from .closest import close_pairs_among
 from .contacts import contact_minima, crossings, pair_gradient, window_gradient
 from .segments import (
+    HINGE_WIDTH,
     MIN_YARN_SEPARATION,
     coefficients,
+    hinge,
     not_neighbours,
     sample_points,
     sample_spacing,
@@ -52,9 +54,9 @@ def _penetration(coef, pairs, seg_window, seg_course, seg_pos, seg_active, node_
                 if d2 > D2:
                     continue
                 d = np.sqrt(d2)
-                pen = (D - d) / R
-                e += weight * pen * pen
-                g = -2.0 * weight * pen / R / max(d, 1e-300)
+                h0, h1, _ = hinge((D - d) / R, HINGE_WIDTH)
+                e += weight * h0
+                g = -weight * h1 / R / max(d, 1e-300)
                 scatter(node_grad, seg_window, a, t[i], 0, g * x, g * y, g * z)
                 scatter(node_grad, seg_window, b, t[j], 0, -g * x, -g * y, -g * z)
     return e
@@ -237,9 +239,9 @@ def energy(
     )
     dE = np.empty(dist.size)
     for c in range(dist.size):
-        pen = max(0.0, D - dist[c]) / R
-        terms[T_PENETRATION] += penetration * pen * pen
-        dE[c] = -penetration * 2.0 * pen / R
+        h0, h1, _ = hinge((D - dist[c]) / R, HINGE_WIDTH)
+        terms[T_PENETRATION] += penetration * h0
+        dE[c] = -penetration * h1 / R
     pair_gradient(coef, seg_window, piece_seg0, piece_nseg, Gd, pa, ua, pb, ub, dist, dE)
     Gb = np.zeros_like(nodes)
     Gc = np.zeros_like(nodes)

@@ -26,6 +26,33 @@ POWER = np.array(
 #: well over 2 R even at the largest radius knitcad accepts (W > 8 R).
 MIN_YARN_SEPARATION = 4.0
 
+#: Width, in units of R, of the rounded corner of the interpenetration
+#: penalty's hinge (:func:`hinge`).
+HINGE_WIDTH = 1e-3
+
+
+@njit(cache=True)
+def hinge(t, width):
+    """The interpenetration hinge: value, first and second derivative at depth t (in R).
+
+    max(0, t)^2 with its corner rounded so that it is twice continuously
+    differentiable: the second derivative ramps linearly from 0 at t = 0 to
+    2 at t = width, so s = t^3 / (3 width) there and
+    t^2 - width t + width^2 / 3 beyond (the square shifted by width / 2 and
+    raised by width^2 / 12). The plain square's second derivative jumps
+    from 0 to 2 at t = 0, exactly where a designed contact sits (d = D), and
+    Newton's quadratic model of F is then wrong on one side or the other of
+    every sample pair near a contact: the trust region shrank to nothing
+    (jersey 1 x 1: 500 iterations without converging). Rounded, the model
+    is right within ``width`` R of the corner, and that is where the steps
+    end up.
+    """
+    if t <= 0.0:
+        return 0.0, 0.0, 0.0
+    if t < width:
+        return t * t * t / (3.0 * width), t * t / width, 2.0 * t / width
+    return t * t - width * t + width * width / 3.0, 2.0 * t - width, 2.0
+
 
 @njit(cache=True)
 def coefficients(nodes, seg_window):
