@@ -22,7 +22,8 @@ minimizer's message and verdict, whether the centrelines pass every check
 (with the largest contact deviation and the smallest gap), the peak resident
 memory of the process and its growth over the relaxation.
 
-``--save DIR`` writes each case's relaxed course polygons (``DIR/CASE.npz``);
+``--tolerance T`` relaxes to the stationarity tolerance T (a reference
+run: 1e-13, as far as double precision goes). ``--save DIR`` writes each case's relaxed course polygons (``DIR/CASE.npz``);
 ``--reference DIR`` compares them with a reference run's: F's relative
 difference and the largest distance between the centrelines, sampled 64
 points a segment and measured to the nearest point of the reference curve
@@ -75,7 +76,7 @@ def _rss_mb() -> float:
     return float("nan")
 
 
-def child(case: str, save: str | None) -> dict:
+def child(case: str, save: str | None, tolerance: float | None = None) -> dict:
     """One case in this (fresh) process."""
     import resource
 
@@ -94,7 +95,11 @@ def child(case: str, save: str | None) -> dict:
     fabric = model.assembled
     rss0 = _rss_mb()
     t0 = time.perf_counter()
-    res = relax_fabric(fabric, model.weights, model.tolerances, smallest_repeat=shortcut)
+    kwargs = {} if tolerance is None else {"stationarity_tolerance": tolerance}
+    try:
+        res = relax_fabric(fabric, model.weights, model.tolerances, smallest_repeat=shortcut, **kwargs)
+    except TypeError:  # the code before issue 22 has no stationarity tolerance
+        res = relax_fabric(fabric, model.weights, model.tolerances, smallest_repeat=shortcut)
     wall = time.perf_counter() - t0
     rss1 = _rss_mb()
     m = res.minimization
@@ -110,6 +115,8 @@ def child(case: str, save: str | None) -> dict:
         "F_before": res.initial_energy.total,
         "F_after": res.energy.total,
         "converged": bool(getattr(m, "converged", m.success)),
+        "hessian_evaluations": getattr(m, "nhev", 0),
+        "timings": getattr(m, "timings", {}),
         "message": m.message,
         "method": getattr(m, "method", "L-BFGS-B"),
         "n_free": res.n_free,
@@ -183,10 +190,12 @@ def curve_distance(a, b, R: float, per_segment: int = 64) -> float:  # noqa: ANN
     return worst / R
 
 
-def run_child(case: str, save: str | None) -> dict:
+def run_child(case: str, save: str | None, tolerance: float | None = None) -> dict:
     cmd = [sys.executable, __file__, "--child", case]
     if save:
         cmd += ["--save", save]
+    if tolerance is not None:
+        cmd += ["--tolerance", repr(tolerance)]
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("BENCH ")]
@@ -218,14 +227,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=None)
     ap.add_argument("--save", default=None, help="write each case's relaxed polygons to DIR/CASE.npz")
     ap.add_argument("--reference", default=None, help="compare with the polygons a --save run wrote there")
+    ap.add_argument("--tolerance", type=float, default=None, help="stationarity tolerance (default: the package's)")
     ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
-        print("BENCH " + json.dumps(child(a.child, a.save)), flush=True)
+        print("BENCH " + json.dumps(child(a.child, a.save, a.tolerance)), flush=True)
         return 0
     result: dict = {"machine": {"cpus": os.cpu_count(), "load_before": os.getloadavg()}, "rows": []}
     for case in a.cases:
-        row = run_child(case, a.save)
+        row = run_child(case, a.save, a.tolerance)
         if a.save and a.reference and "error" not in row:
             compare(row, a.save, a.reference)
         result["rows"].append(row)

@@ -18,8 +18,11 @@ the mean Z difference removed (``max_dist_R`` / ``max_dist_R_no_z``); the
 Z offset found is reported.
 
 ``--whole`` relaxes the big cell as a whole instead of as its smallest
-repeat (``relax_fabric(..., smallest_repeat=False)``, what every build did
-before): its figures are the optimizer's path drifting, not physics.
+repeat (``relax_fabric(..., smallest_repeat=False)``). Before issue 22 its
+figures were the optimizer's path drifting (L-BFGS-B stopped far from the
+minimum, where the path had taken it); with the Newton minimizer both
+cells are relaxed to stationarity and the figure is how far apart the two
+minima are.
 
 ``--diagnose`` adds, per pair: F of the big cell at its relaxed state and at
 the small cell's tiled (``k^2`` F_small expected), the gradient norm of the
@@ -119,7 +122,12 @@ def run_pair(name: str, diagnose: bool, whole: bool) -> dict[str, object]:
         "seconds": {"small_build": t1 - t0, "big_build": t2 - t1},
         "relax_seconds": {"small": small.relaxation.seconds, "big": big_relax.seconds},
         "iterations": {"small": small.relaxation.minimization.nit, "big": big_relax.minimization.nit},
-        "messages": {"small": small.relaxation.message, "big": big_relax.message},
+        "messages": {"small": small.relaxation.minimization.message, "big": big_relax.minimization.message},
+        "converged": {"small": small.relaxation.minimization.converged, "big": big_relax.minimization.converged},
+        "gradient_norm": {
+            "small": small.relaxation.minimization.gradient_norm,
+            "big": big_relax.minimization.gradient_norm,
+        },
         "F": {"small": small.relaxation.energy.total, "big": big_relax.energy.total},
     }
     if diagnose:

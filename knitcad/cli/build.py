@@ -17,6 +17,7 @@ from .common import (
     executor_from,
     failed_report,
     gap_summary,
+    minimization_lines,
     params_from,
     pattern_from,
 )
@@ -148,6 +149,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         built = f"{len(solids)} solids" if solids is not None else "no solids built"
         print(f"  cells: {'from cache' if model.unit_cells.from_cache else 'optimized'}; {built}", file=out)
         print("  " + gap_summary(report), file=out)
+        for line in minimization_lines(report):
+            print("  " + line, file=out)
         if interference is None:
             print("  interference: not checked (--no-check)", file=out)
         else:

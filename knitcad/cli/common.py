@@ -177,6 +177,20 @@ def gap_summary(report: dict[str, Any]) -> str:
     return f"contacts: {len(gaps)}, surface gap min {min(gaps):.4g}, max {max(gaps):.4g}"
 
 
+def minimization_lines(report: dict[str, Any]) -> list[str]:
+    """Return the relaxation's convergence line and a warning per minimization that did not converge."""
+    lines = []
+    relax = (report.get("relaxation") or {}).get("minimization")
+    if relax:
+        verdict = "converged" if relax.get("converged") else "NOT converged"
+        lines.append(
+            f"relaxation: {relax.get('method')}, {relax.get('iterations')} iterations, F {relax.get('final_energy'):.6g}, "
+            f"gradient {relax.get('gradient_norm'):.2g} (tolerance {relax.get('tolerance'):.2g}): {verdict}"
+        )
+    lines += [f"warning: {w}" for w in report.get("warnings") or []]
+    return lines
+
+
 def short_failures(failures: Sequence[str], n: int = 1) -> str:
     """Return the first ``n`` failures, and how many more there are."""
     text = "; ".join(failures[:n])

@@ -6,7 +6,7 @@ import argparse
 from typing import TYPE_CHECKING, Any, TextIO
 
 from ..io.report import read_report
-from .common import fmt, gap_summary, table
+from .common import fmt, gap_summary, minimization_lines, table
 
 if TYPE_CHECKING:
     from .parser import SharedOptions
@@ -63,6 +63,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     )
     w()
     w(gap_summary(rep))
+    for line in minimization_lines(rep):
+        w(line)
     gc = rep.get("geometry_checks") or {}
     if gc:
         w(

@@ -18,11 +18,15 @@ import numpy as np
 
 from ..knit.unit_cells import UnitCellNodes
 from ..params import FabricParams
-from ..solve.energy import EnergyWeights
+from ..solve.energy import STATIONARITY_TOLERANCE, EnergyWeights
 from .atomic import write_json
 
-#: Bump when the cell geometry (tables, links, locks, energies) changes.
-GEOMETRY_VERSION = 14
+#: Bump when the cell geometry (tables, links, locks, energies, the minimizer) changes.
+#: 15: cells minimized by Newton to stationarity (issue 22), the interpenetration hinge rounded.
+GEOMETRY_VERSION = 15
+
+#: The minimizer the cached cells come from: part of the key.
+SOLVER = "newton"
 
 
 def cache_dir() -> Path:
@@ -35,10 +39,21 @@ def cache_dir() -> Path:
     return Path(platformdirs.user_cache_dir("knitcad"))
 
 
-def cache_key(params: FabricParams, weights: EnergyWeights) -> str:
-    """Return the key of a cache entry: a hash of the parameters, weights and geometry version."""
+def cache_key(
+    params: FabricParams, weights: EnergyWeights, stationarity_tolerance: float = STATIONARITY_TOLERANCE
+) -> str:
+    """Return the key of a cache entry: a hash of the parameters, weights, solver and its tolerance, geometry version.
+
+    A cell minimized to another stationarity tolerance (or by another
+    minimizer) is another entry.
+    """
     blob = json.dumps(
-        {"params": params.as_dict(), "weights": asdict(weights), "geometry_version": GEOMETRY_VERSION},
+        {
+            "params": params.as_dict(),
+            "weights": asdict(weights),
+            "geometry_version": GEOMETRY_VERSION,
+            "solver": {"method": SOLVER, "stationarity_tolerance": float(stationarity_tolerance)},
+        },
         sort_keys=True,
     )
     return hashlib.sha256(blob.encode()).hexdigest()[:32]
@@ -91,6 +106,7 @@ def store_unit_cells(
         "geometry_version": GEOMETRY_VERSION,
         "params": params.as_dict(),
         "weights": asdict(weights),
+        "solver": {"method": SOLVER, "stationarity_tolerance": STATIONARITY_TOLERANCE},
         "cells": [{"leg": c.leg.tolist(), "head": c.head.tolist()} for c in cells],
         "summaries": summaries,
     }

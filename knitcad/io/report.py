@@ -14,6 +14,14 @@ Every report has ``format`` (``"knitcad-report"``), ``format_version``,
 come near each other; a boolean's ``common_volume`` when it failed, with
 ``error`` saying why), never NaN or Infinity.
 
+Format version 3 (issue 22) states every minimization of the build
+(``minimizations``: the eight cells and the relaxation, each with its method,
+iterations, final F, the gradient's stationarity measure against its
+tolerance and whether it converged; the same record is in
+``relaxation.minimization`` and each cell summary's ``minimization``) and
+``warnings``: a minimization that did not converge while the geometry still
+passes every check. Versions 1 and 2 still read.
+
 A successful ``knitcad build`` or ``knitcad mesh`` lists the files it wrote
 (``files``); a build with ``--formats glb`` has a ``glb`` section (file,
 units and scale, the tessellation's chordal and angular deflection and weld
@@ -45,7 +53,9 @@ if TYPE_CHECKING:  # the results are read, not built, here: no optimizer import 
 
 #: Format name and version written into every report.json.
 REPORT_FORMAT = "knitcad-report"
-REPORT_FORMAT_VERSION = 2
+#: 3 (issue 22): every minimization's record (``minimizations``; ``relaxation.minimization``;
+#: each cell summary's ``minimization``) and ``warnings``. Versions 1 and 2 still read.
+REPORT_FORMAT_VERSION = 3
 
 
 def _package_version(name: str) -> str | None:
@@ -164,17 +174,59 @@ def build_report(
         else {
             "iterations": relaxation.minimization.nit,
             "evaluations": relaxation.minimization.nfev,
-            "converged": relaxation.minimization.success,
+            "converged": relaxation.minimization.converged,
             "message": relaxation.minimization.message,
             "free_variables": relaxation.n_free,
             "contacts": relaxation.n_contacts,
             "energy_before": relaxation.initial_energy.total,
             "energy_after": relaxation.energy.total,
+            "minimization": _minimization(relaxation.minimization.summary()),
         },
+        "minimizations": minimization_records(cell_summaries, relaxation),
         "timings_seconds": dict(timings),
     }
+    warnings = minimization_warnings(rep["minimizations"])
+    if warnings:
+        rep["warnings"] = warnings
     rep.update(sections or {})
     return rep
+
+
+def _minimization(summary: Mapping[str, Any]) -> dict[str, Any]:
+    """A minimizer's summary made strict JSON (a NaN becomes null)."""
+    return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in summary.items()}
+
+
+def minimization_records(
+    cell_summaries: Sequence[Mapping[str, Any]], relaxation: RelaxResult | None
+) -> list[dict[str, Any]]:
+    """Return one record per minimization of the build: the eight cells (when their summaries hold one), then the relaxation.
+
+    Each: ``stage`` (``"cell PPP/LP"``, ``"relaxation"``), ``method``,
+    ``iterations``, ``evaluations``, ``final_energy``, ``gradient_norm``
+    against ``tolerance`` (the stationarity measure, ``docs/minimizer.md``),
+    ``converged``, ``message``.
+    """
+    out = []
+    for s in cell_summaries:
+        m = s.get("minimization")
+        if isinstance(m, Mapping):
+            out.append({"stage": f"cell {s.get('context')}", **_minimization(m)})
+    if relaxation is not None:
+        out.append({"stage": "relaxation", **_minimization(relaxation.minimization.summary())})
+    return out
+
+
+def minimization_warnings(records: Sequence[Mapping[str, Any]]) -> list[str]:
+    """Return a warning for every minimization that did not converge (the build's checks decide the rest)."""
+    out = []
+    for r in records:
+        if not r.get("converged", True):
+            out.append(
+                f"{r.get('stage')}: the minimizer did not converge (gradient {r.get('gradient_norm'):.3g}, "
+                f"tolerance {r.get('tolerance'):.3g}: {r.get('message')}); the geometry still passes its checks"
+            )
+    return out
 
 
 def _header(pattern: str, cols: int, rows: int, parameters: dict[str, float], status: str = "ok") -> dict[str, Any]:
@@ -252,6 +304,20 @@ class Nullable:
 
 NUMBER, STR, BOOL, INT = "number", "string", "boolean", "integer"
 _NUM = Nullable(NUMBER)
+
+#: One minimization's record (:meth:`knitcad.solve.minimize.MinimizeResult.summary`).
+_MINIMIZATION: dict[str, Any] = {
+    "method": STR,
+    "iterations": INT,
+    "evaluations": INT,
+    "?hessian_evaluations": INT,
+    "final_energy": NUMBER,
+    "gradient_norm": NUMBER,
+    "tolerance": _NUM,
+    "converged": BOOL,
+    "message": STR,
+    "?seconds": NUMBER,
+}
 
 #: What ``report.json`` holds, as far as any reader relies on it.
 REPORT_SCHEMA: dict[str, Any] = {
@@ -356,6 +422,20 @@ REPORT_SCHEMA: dict[str, Any] = {
             "strain_reached": NUMBER,
         },
     },
+    # Version 3 (issue 22): every minimization's record, and warnings.
+    "?relaxation": Nullable(
+        {
+            "iterations": INT,
+            "evaluations": INT,
+            "converged": BOOL,
+            "?message": STR,
+            "?energy_before": NUMBER,
+            "?energy_after": NUMBER,
+            "?minimization": _MINIMIZATION,
+        }
+    ),
+    "?minimizations": [{"stage": STR, **_MINIMIZATION}],
+    "?warnings": [STR],
     "?timings_seconds": {},
 }
 

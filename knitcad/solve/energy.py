@@ -372,6 +372,22 @@ def pull_back_hessian(cs: CurveSet, h_nodes: sp.csr_matrix) -> Any:
     return np.asarray(m.T @ (h_nodes @ m))
 
 
+def _selection(matrix: Any) -> tuple[IntArray, FloatArray] | None:
+    """For an affine map whose every row holds at most one variable: (variable or -1, factor) per row."""
+    if not sp.issparse(matrix):
+        return None
+    csr = sp.csr_matrix(matrix)
+    per_row = np.diff(csr.indptr)
+    if per_row.max(initial=0) > 1:
+        return None
+    var = -np.ones(csr.shape[0], dtype=np.int64)
+    fac = np.zeros(csr.shape[0])
+    rows = np.flatnonzero(per_row)
+    var[rows] = csr.indices[csr.indptr[rows]]
+    fac[rows] = csr.data[csr.indptr[rows]]
+    return var, fac
+
+
 def energy_function(
     cs: CurveSet,
     contacts: tuple[Contact, ...],
@@ -464,9 +480,19 @@ def hessian_function(
     the rest.
     """
     static = _static_arguments(cs, contacts, radius, contact_distance, ell, weights)
+    selection = _selection(cs.matrix)
+    dense_map = None if sp.issparse(cs.matrix) else np.asarray(cs.matrix)
+    n = cs.n_free
 
     def hess(x: FloatArray) -> Any:
         band, ci, cj, cv = kernels.hessian(cs.nodes(x), *static)
+        if selection is not None:
+            # The relaxation's map: each node coordinate is one variable or none.
+            indptr, indices, data = kernels.to_variable_csr(band, ci, cj, cv, selection[0], selection[1], n)
+            return sp.csr_matrix((data, indices, indptr), shape=(n, n))
+        if dense_map is not None:
+            h = kernels.to_dense(band, ci, cj, cv)
+            return dense_map.T @ (h @ dense_map)
         return pull_back_hessian(cs, node_hessian(band, ci, cj, cv))
 
     return hess

@@ -157,6 +157,7 @@ class NewtonOptions:
     step_weights: FloatArray | None = field(default=None, compare=False)
     max_damping: float = 1e12
     solver: str = "auto"
+    globalization: str = "trust-region"
 
 
 _DEBUG = bool(os.environ.get("KNITCAD_MINIMIZE_DEBUG"))
@@ -203,6 +204,9 @@ class MinimizeResult:
         Whether a caller's test ended the run (no longer used; kept for readers).
     trace : tuple of (int, float, float)
         (evaluations, F, gradient_norm) after every accepted step.
+    timings : dict
+        Seconds spent in ``fun``, ``hess`` and the linear solver
+        (``factorize``; ``factorizations`` counts them).
     """
 
     x: FloatArray
@@ -221,6 +225,7 @@ class MinimizeResult:
     restarts: int = 0
     stopped: bool = False
     trace: tuple[tuple[int, float, float], ...] = field(default=(), repr=False)
+    timings: dict[str, float] = field(default_factory=dict, repr=False)
 
     @property
     def success(self) -> bool:
@@ -237,6 +242,7 @@ class MinimizeResult:
             "final_energy": self.fun,
             "gradient_norm": self.gradient_norm,
             "tolerance": self.tolerance,
+            "stationarity": self.stationarity.meaning,
             "converged": self.converged,
             "message": self.message,
             "seconds": self.seconds,
@@ -370,6 +376,9 @@ def _newton(
     tiny = 8.0 * np.finfo(float).eps
     sw = opts.step_weights
     factorizations = 0
+    t_fun = t_hess = t_fact = 0.0
+    line_search = opts.globalization == "line-search"
+    lowered = True
     while True:
         if gnorm <= crit.tolerance:
             message = f"stationary: gradient {gnorm:.3g} <= {crit.tolerance:.3g} ({crit.meaning})"
@@ -377,38 +386,54 @@ def _newton(
         if nit >= opts.max_iterations or nfev >= opts.max_evaluations:
             message = f"stopped after {nit} iterations and {nfev} evaluations, gradient {gnorm:.3g} above {crit.tolerance:.3g}"
             break
+        t1 = time.perf_counter()
         h = hess(x)
+        t_hess += time.perf_counter() - t1
         nhev += 1
         dm = np.abs(_diagonal(h))
         dm = np.maximum(dm, 1e-12 * max(float(dm.max()) if dm.size else 1.0, 1e-300))
-        # The least damping (0 first, then the last one's quarter and up by
-        # fours) that makes H + mu Dm positive definite: the Newton step of
-        # the convexified model.
-        mu = mu / 4.0 if mu / 4.0 >= MU_MIN else 0.0
+        # Damping shaped like the step bound (identity, or the step weights
+        # squared), scaled to the Hessian: mu is then dimensionless.
+        dm = np.full(n, float(np.median(dm))) if sw is None else float(np.median(dm)) * sw * sw
+        # The least damping that makes H + mu Dm positive definite (tried:
+        # the last one's quarter, or the last one itself when its quarter
+        # failed last time, then up by fours): the Newton step of the
+        # convexified model.
+        if lowered:
+            mu = mu / 4.0 if mu / 4.0 >= MU_MIN else 0.0
+        first = mu
         p = None
         while mu <= opts.max_damping:
+            t1 = time.perf_counter()
             factor = _Factor(_shifted(h, mu * dm) if mu > 0.0 else h, solver)
             factorizations += 1
             if factor.solve is not None:
                 p = -np.asarray(factor.solve(g)).reshape(-1)
+                t_fact += time.perf_counter() - t1
                 break
+            t_fact += time.perf_counter() - t1
             if _DEBUG:
                 print(f"  it {nit} mu {mu:.2e} not positive definite")
             mu = max(4.0 * mu, MU_MIN)
         if p is None:
             message = f"H + mu D is not positive definite up to mu = {opts.max_damping:g}; gradient {gnorm:.3g}"
             break
+        lowered = mu == first
         hp = _hess_vec(h, p)
         gp, php = float(g @ p), float(p @ hp)
         accepted = False
+        length = float(np.abs(p if sw is None else p * sw).max()) if n else 0.0
+        cap = math.inf if opts.max_step is None else float(opts.max_step)
+        if line_search:
+            radius = cap
+        t = 1.0 if length <= radius else radius / length
         while nfev < opts.max_evaluations:
-            # The step along the Newton direction, cut back to the radius.
-            length = float(np.abs(p if sw is None else p * sw).max()) if n else 0.0
-            t = 1.0 if length <= radius else radius / length
             step = t * p
             predicted = -(t * gp + 0.5 * t * t * php)
             x_new = x + step
+            t1 = time.perf_counter()
             f_new, g_new = fun(x_new)
+            t_fun += time.perf_counter() - t1
             f_new = float(f_new)
             nfev += 1
             actual = f - f_new
@@ -426,17 +451,27 @@ def _newton(
                     f"  it {nit} mu {mu:.2e} |p| {t * length:.2e} radius {radius:.2e} pred {predicted:.3e} "
                     f"act {actual:.3e} rho {rho:.3f} g {crit.measure(g_new):.2e}"
                 )
-            if rho < 0.25:
-                radius = 0.25 * t * length
-            elif rho > 0.75 and t < 1.0:
-                radius = min(3.0 * radius, math.inf if opts.max_step is None else float(opts.max_step))
             if rho > opts.eta:
                 accepted = True
+                if not line_search:
+                    if rho < 0.25:
+                        radius = 0.25 * t * length
+                    elif rho > 0.75 and t * length >= 0.99 * radius:
+                        radius = min(3.0 * radius, cap)
                 x, f, g = x_new, f_new, g_new
                 last_step = t * length
                 break
             if t * length <= 1e-15 * (1.0 + float(np.abs(x).max())):
                 break
+            # Back along the direction: the minimizer of the quadratic through
+            # F(0), F'(0) and F(t), kept within [0.1 t, 0.5 t] (a wall of the
+            # interpenetration term makes F(t) huge and the quadratic's guess
+            # far too short).
+            slope = t * gp
+            curv = f_new - f - slope
+            guess = -slope / (2.0 * curv) * t if np.isfinite(f_new) and curv > 0.0 else 0.1 * t
+            t = min(max(guess, 0.1 * t), 0.5 * t)
+            radius = t * length
         if not accepted:
             message = (
                 f"no step lowers F (step {radius:.3g}): F is not smooth here or at its precision limit; "
@@ -463,6 +498,7 @@ def _newton(
         stationarity=crit,
         last_step=last_step,
         trace=tuple(trace),
+        timings={"fun": t_fun, "hess": t_hess, "factorize": t_fact, "factorizations": float(factorizations)},
     )
 
 
@@ -540,75 +576,4 @@ def _lbfgsb(
         stationarity=crit,
         restarts=restart,
         trace=tuple(trace),
-    )
-
-
-#: L-BFGS-B settings of :func:`minimize_energy` (the driver before issue 22).
-LBFGS_OPTIONS: dict[str, float] = {"maxiter": 1500, "maxcor": 30, "ftol": 1e-7, "gtol": 1e-6}
-
-#: ``stop(x, f) -> reason or None``: a convergence test asked during a :func:`minimize_energy` run.
-StopTest = Callable[[FloatArray, float], "str | None"]
-
-
-def minimize_energy(
-    fun: Objective,
-    x0: FloatArray,
-    stop: StopTest | None = None,
-    check_every: int = 20,
-    **options: float,
-) -> MinimizeResult:
-    """The L-BFGS-B driver the cells and the relaxation used before :func:`minimize` (to be removed).
-
-    scipy's L-BFGS-B on ``fun``, restarted from the point reached when a line
-    search fails, and stopped early by the caller's ``stop(x, f)`` (asked
-    every ``check_every`` iterations); its ``converged`` is scipy's verdict
-    or the stop test's, not stationarity.
-    """
-    t0 = time.perf_counter()
-    opts = {**LBFGS_OPTIONS, **options}
-    x, nit, nfev = np.asarray(x0, dtype=float), 0, 0
-    f_prev: float | None = None
-    success, message, stopped = False, "", False
-    reason: list[str] = []
-    count = [0]
-
-    def callback(intermediate_result: Any) -> None:
-        count[0] += 1
-        if stop is not None and count[0] % check_every == 0:
-            why = stop(intermediate_result.x, float(intermediate_result.fun))
-            if why:
-                reason.append(why)
-                raise StopIteration
-
-    restart = 0
-    for restart in range(MAX_RESTARTS + 1):  # noqa: B007 (read after the loop)
-        with threadpool_limits(limits=1, user_api="blas"):
-            res = scipy_minimize(fun, x, jac=True, method="L-BFGS-B", options=opts, callback=callback)
-        nit += int(res.nit)
-        nfev += int(res.nfev)
-        x = res.x
-        success, message = bool(res.success), str(res.message)
-        if reason:
-            success, message, stopped = True, f"CONVERGENCE: {reason[-1]}", True
-            break
-        if success or "ABNORMAL" not in message:
-            break
-        if f_prev is not None and f_prev - res.fun <= opts["ftol"] * max(abs(f_prev), 1.0):
-            success, message = True, "CONVERGENCE: no further decrease of F (line search at precision limit)"
-            break
-        f_prev = float(res.fun)
-    gnorm = float(np.abs(res.jac).max()) if np.size(res.jac) else 0.0
-    return MinimizeResult(
-        x=x,
-        fun=float(res.fun),
-        gradient_norm=gnorm,
-        tolerance=math.nan,
-        converged=success,
-        message=message,
-        method="l-bfgs-b",
-        nit=nit,
-        nfev=nfev,
-        seconds=time.perf_counter() - t0,
-        restarts=restart,
-        stopped=stopped,
     )

@@ -16,9 +16,7 @@ where the assembly is already optimal it stops at once.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
-from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -40,15 +38,17 @@ from ..knit.assembly import (
 from ..params import DEFAULT_TOLERANCES, Tolerances
 from .energy import (
     DEFAULT_WEIGHTS,
+    STATIONARITY_TOLERANCE,
     Contact,
     EnergyTerms,
     EnergyWeights,
-    contact_distances,
     energy_function,
+    energy_stationarity,
     group_lengths,
+    hessian_function,
 )
-from .minimize import MinimizeResult, minimize_energy
-from .proximity import course_pairs, designed_contacts, find_close_pairs, interaction_reach
+from .minimize import MinimizeResult, NewtonOptions, minimize
+from .proximity import course_pairs, designed_contacts, interaction_reach
 
 
 def _locked_coords(n_cols: int, n_nodes: int, periodic: bool = False) -> dict[int, str]:
@@ -227,39 +227,14 @@ class RelaxResult:
     n_contacts: int
 
 
-#: The fabric's F is dominated by bending summed over every stitch, whose slow
-#: polishing changes the shape by hundredths of a millimetre; the run ends on
-#: the geometric test in :func:`relax_fabric` (or scipy's own stop).
-RELAX_OPTIONS = {"ftol": 1e-9, "maxiter": 4000}
-
-
-#: Relative change of F over ten iterations below which a relaxation whose
-#: contacts have settled is done (see relax_fabric).
-STATIONARY = 1e-4
-#: The same for a periodic cell, and its further L-BFGS-B settings: by
-#: default those of any fabric. The run then stops well short of the
-#: minimum (jersey 1 x 1: F 12 % above it, the legs 2.4 R from it), where
-#: the legs still slide slowly in X; full convergence costs 50 times more
-#: for jersey and minutes for the paper's 4 x 4 (README, "Repeats of one
-#: fabric"). A larger repeat of a cell is relaxed as the cell (see
-#: relax_fabric), so it does not matter to the agreement between sizes.
-PERIODIC_STATIONARY = STATIONARY
-PERIODIC_OPTIONS: dict[str, float] = {}
-
 #: Factor on alpha for the relaxation (see relax_fabric).
 RELAX_CONTACT_STIFFENING = 4.0
-#: Further runs allowed when a run stops before the contacts have settled.
-RELAX_ROUNDS = 3
 
-
-def _scaled(fun: Callable[..., tuple[Any, ...]], scale: float) -> Callable[[FloatArray], tuple[float, FloatArray]]:
-    """``fun`` in the variables ``y = x / scale``: returns F and dF/dy."""
-
-    def objective(y: FloatArray) -> tuple[float, FloatArray]:
-        f, g = fun(scale * y)
-        return f, scale * g
-
-    return objective
+#: Largest move of a control point in one Newton step, in R (the trust
+#: region's radius at the start and at most).
+RELAX_MAX_STEP = 1.0
+#: Newton steps at most: a run that needs more ends unconverged, and says so.
+RELAX_MAX_ITERATIONS = 2000
 
 
 def relax_fabric(
@@ -267,6 +242,7 @@ def relax_fabric(
     weights: EnergyWeights = DEFAULT_WEIGHTS,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     smallest_repeat: bool = True,
+    stationarity_tolerance: float = STATIONARITY_TOLERANCE,
 ) -> RelaxResult:
     """Minimize the cost function over the assembled fabric's control points.
 
@@ -293,8 +269,8 @@ def relax_fabric(
             back = repeat_periodic(small, nx, ny).polygons
             tol = 1e-9 * fabric.params.wale_spacing
             if all(np.abs(a - b).max() <= tol for a, b in zip(back, fabric.polygons)):
-                return _repeated(_relax(small, weights, tolerances), fabric, nx, ny)
-    return _relax(fabric, weights, tolerances)
+                return _repeated(_relax(small, weights, stationarity_tolerance), fabric, nx, ny)
+    return _relax(fabric, weights, stationarity_tolerance)
 
 
 def _repeated(res: RelaxResult, fabric: FabricCentrelines, nx: int, ny: int) -> RelaxResult:
@@ -321,7 +297,9 @@ def _repeated(res: RelaxResult, fabric: FabricCentrelines, nx: int, ny: int) -> 
 
 
 def _relax(
-    fabric: FabricCentrelines, weights: EnergyWeights = DEFAULT_WEIGHTS, tolerances: Tolerances = DEFAULT_TOLERANCES
+    fabric: FabricCentrelines,
+    weights: EnergyWeights = DEFAULT_WEIGHTS,
+    stationarity_tolerance: float = STATIONARITY_TOLERANCE,
 ) -> RelaxResult:
     """Minimize the cost function over the fabric's control points, as given."""
     t0 = time.perf_counter()
@@ -341,67 +319,15 @@ def _relax(
     R, D, ell = p.yarn_radius, p.contact_distance, p.course_spacing
     cs = prob.curveset
     fun = energy_function(cs, prob.contacts, R, D, ell, weights)
+    hess = hessian_function(cs, prob.contacts, R, D, ell, weights)
     _, _, e0 = fun(prob.x0, True)
-    last = [float("inf")]
-    scale, options, stationary = 1.0, dict(RELAX_OPTIONS), STATIONARY
-    if fabric.periodic:
-        # The optimizer works on x / sqrt(stitches): L-BFGS-B's first step has
-        # unit length in its variables, so each stitch of a repeat then moves
-        # alike however many stitches the repeat holds, and the iterates of a
-        # repeat of k copies of a cell are the cell's own, copied (L-BFGS-B is
-        # otherwise invariant under a uniform scaling). The gradient test is
-        # off for the same reason (its norm grows with the copies); F's
-        # relative change and the geometric test below end the run.
-        scale = float(np.sqrt(fabric.pattern.n_cols * fabric.pattern.n_rows))
-        options["gtol"] = 0.0
-        options.update(PERIODIC_OPTIONS)
-        stationary = PERIODIC_STATIONARY
-    objective = fun if scale == 1.0 else _scaled(fun, scale)
-
-    def settled(x: FloatArray, f: float) -> str | None:
-        """Return a reason when converged, else None.
-
-        Converged once contacts and overlaps sit well inside their
-        tolerances and F changes by less than ``stationary`` (relative) over
-        ``check_every`` iterations: what remains is the slow polishing of
-        bending, which moves the yarn by hundredths of a millimetre.
-        """
-        nodes = cs.nodes(x)
-        dev = np.abs(contact_distances(cs, nodes, prob.contacts).distance - D).max() if prob.contacts else 0.0
-        close = find_close_pairs(cs, nodes, D)
-        depth = float((D - close.distance).max()) if close.size else 0.0
-        stalled = last[0] - f <= stationary * max(abs(f), 1.0)
-        last[0] = f
-        # Depth below 2R + gap that still leaves a surface gap of half the target.
-        if (
-            stalled
-            and dev <= 0.5 * tolerances.contact * R
-            and depth <= 0.5 * p.contact_gap + 0.5 * tolerances.interpenetration * R
-        ):
-            return f"contacts within {dev / R:.1e} R, overlaps settled, F stationary to {stationary:g}"
-        return None
-
-    def stop(y: FloatArray, f: float) -> str | None:
-        return settled(scale * y, f)
-
-    res = minimize_energy(objective, prob.x0 / scale, stop=stop, check_every=10, **options)
-    # A run can end on scipy's own test (or a line search at its precision
-    # limit) before the contacts have settled; go on from where it stopped,
-    # with fresh curvature memory, a few times.
-    for _ in range(RELAX_ROUNDS):
-        if res.stopped:
-            break
-        last[0] = res.fun
-        if stop(res.x, res.fun):
-            break
-        more = minimize_energy(objective, res.x, stop=stop, check_every=10, **options)
-        res = replace(
-            more,
-            nit=res.nit + more.nit,
-            nfev=res.nfev + more.nfev,
-            restarts=res.restarts + more.restarts,
-        )
-    res = replace(res, x=scale * res.x)
+    res = minimize(
+        fun,
+        prob.x0,
+        hess,
+        stationarity=energy_stationarity(R, weights, stationarity_tolerance),
+        options=NewtonOptions(max_step=RELAX_MAX_STEP * R, max_iterations=RELAX_MAX_ITERATIONS),
+    )
     _, _, e1 = fun(res.x, True)
     nodes = cs.nodes(res.x)
     polys, s = [], 0

@@ -28,15 +28,21 @@ from ..parallel import map_tasks
 from ..params import DEFAULT_TOLERANCES, FabricParams, Tolerances
 from .energy import (
     DEFAULT_WEIGHTS,
+    STATIONARITY_TOLERANCE,
     Contact,
     EnergyTerms,
     EnergyWeights,
     contact_distances,
     energy_function,
+    energy_stationarity,
     group_lengths,
+    hessian_function,
 )
-from .minimize import MinimizeResult, minimize_energy
+from .minimize import MinimizeResult, NewtonOptions, minimize
 from .proximity import designed_contacts, find_close_pairs
+
+#: Largest move of a control point in one Newton step, in R.
+UNIT_CELL_MAX_STEP = 1.0
 
 
 @dataclass(frozen=True)
@@ -188,7 +194,8 @@ class UnitCellResult:
             },
             "iterations": self.minimization.nit,
             "evaluations": self.minimization.nfev,
-            "converged": self.minimization.success,
+            "converged": self.minimization.converged,
+            "minimization": self.minimization.summary(),
             "seconds": self.seconds,
             "min_gap": self.min_gap,
             "contact_gaps": [float(g) for g in self.contact_gaps],
@@ -204,6 +211,7 @@ def optimize_unit_cell(
     weights: EnergyWeights = DEFAULT_WEIGHTS,
     tolerances: Tolerances = DEFAULT_TOLERANCES,
     check: bool = True,
+    stationarity_tolerance: float = STATIONARITY_TOLERANCE,
 ) -> UnitCellResult:
     """Optimize one cell; with ``check``, raise :class:`OptimizationError` when a requirement is not met."""
     t0 = time.perf_counter()
@@ -212,8 +220,15 @@ def optimize_unit_cell(
     contacts = unit_cell_contacts(cs, cs.nodes(cmap.x0))
     R, D, ell = params.yarn_radius, params.contact_distance, params.course_spacing
     fun = energy_function(cs, contacts, R, D, ell, weights)
+    hess = hessian_function(cs, contacts, R, D, ell, weights)
     _, _, e0 = fun(cmap.x0, True)
-    res = minimize_energy(fun, cmap.x0)
+    res = minimize(
+        fun,
+        cmap.x0,
+        hess,
+        stationarity=energy_stationarity(R, weights, stationarity_tolerance),
+        options=NewtonOptions(max_step=UNIT_CELL_MAX_STEP * R),
+    )
     x = res.x
     _, _, e1 = fun(x, True)
     nodes = cs.nodes(x)

@@ -45,3 +45,12 @@ def test_cache_key_depends_on_parameters_and_weights():
     assert a != cache_key(BASE.scaled(yarn_radius=0.8), DEFAULT_WEIGHTS)
     assert a != cache_key(BASE, type(DEFAULT_WEIGHTS)(alpha=2.0))
     assert a == cache_key(FabricParams(), DEFAULT_WEIGHTS)
+
+
+def test_cache_key_depends_on_the_solver_tolerance():
+    """A cell minimized to another stationarity tolerance is another entry."""
+    from knitcad.solve.energy import STATIONARITY_TOLERANCE
+
+    a = cache_key(BASE, DEFAULT_WEIGHTS)
+    assert a == cache_key(BASE, DEFAULT_WEIGHTS, STATIONARITY_TOLERANCE)
+    assert a != cache_key(BASE, DEFAULT_WEIGHTS, 10 * STATIONARITY_TOLERANCE)

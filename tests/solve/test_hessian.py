@@ -13,8 +13,10 @@ distance terms are Newton solutions that stop when a step moves less than
 -- a solve that takes one step more or less on one side of the difference
 puts a jump of that size into it, 1e-5 of the product at h = 1e-5 now and
 then (measured on the fabric below: 1e-8 at two of the three steps, 2.5e-5
-at the third, a different one for each direction). A correct Hessian agrees
-to 1e-6 at one step at least; a wrong or missing term (errors of order 1:
+at the third, a different one for each direction; 2e-6 at best for the
+periodic cell with every term weighted, whose interpenetration curvature is
+1e5 times the rest). A correct Hessian agrees
+to 1e-5 at one step at least; a wrong or missing term (errors of order 1:
 the window-edge part of a contact was 0.07 relative at the optimized cells
 before it was in) agrees at none.
 """
@@ -57,7 +59,7 @@ TERMS = {
 }
 
 H_STEPS = (1e-4, 3e-5, 1e-5)
-REL_TOL = 1e-6
+REL_TOL = 1e-5
 
 
 def _dense(h):

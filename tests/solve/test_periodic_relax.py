@@ -15,7 +15,6 @@ import knitcad
 from knitcad.knit.assembly import APEX, NODES_PER_STITCH, SINKER, assemble, repeat_periodic
 from knitcad.knit.pattern import parse_pattern
 from knitcad.params import DEFAULT_TOLERANCES, FabricParams
-from knitcad.solve import relax
 from knitcad.solve.energy import DEFAULT_WEIGHTS, energy_function
 from knitcad.solve.relax import fabric_problem, relax_fabric
 
@@ -116,20 +115,23 @@ def test_a_start_that_breaks_the_smaller_period_is_relaxed_whole() -> None:
     assert res.n_free == 160 and res.minimization.nit > 0
 
 
-@pytest.mark.slow
-def test_jersey_repeat_sizes_share_the_minimum(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Relaxed as a whole to full convergence, jersey 2 x 2 reaches jersey 1 x 1's minimum, tiled.
+def test_jersey_repeat_sizes_share_the_minimum() -> None:
+    """Relaxed as a whole to stationarity, jersey 2 x 2 reaches jersey 1 x 1's minimum, tiled.
 
     The check behind the smallest-repeat shortcut: the 1 x 1 minimum is the
-    2 x 2's, not a saddle it would leave to buckle into a state of period 2
-    (measured 6.1e-4 R apart after 6,600 and 12,700 iterations, 20 s; the
-    default stop leaves each cell 2.4 R from it: the legs' X slides slowly).
-    The 1e-3 R bound is the issue's target.
+    2 x 2's, not a saddle it would leave to buckle into a state of period 2.
+    Both are Newton minima to the default stationarity tolerance; the one
+    energy-free motion of a periodic cell, a Z translation of the whole
+    fabric, is removed (its mean over the nodes). The 1e-3 R bound is the
+    issue's target (before the Newton minimizer, L-BFGS-B's stops left the two
+    0.016 R apart, and each 2.4 R from its minimum).
     """
-    monkeypatch.setattr(relax, "PERIODIC_OPTIONS", {"ftol": 1e-15, "maxiter": 40000, "maxfun": 200000})
-    monkeypatch.setattr(relax, "PERIODIC_STATIONARY", 0.0)
     lib = knitcad.api.load_or_optimize_unit_cells(PARAMS)
     small = relax_fabric(assemble(parse_pattern("k"), lib.cells, periodic=True))
     big = relax_fabric(assemble(parse_pattern("kk;kk"), lib.cells, periodic=True), smallest_repeat=False)
+    assert small.minimization.converged and big.minimization.converged, big.minimization.message
     tiled = repeat_periodic(small.centrelines, 2, 2)
-    assert _node_distance(big.centrelines, tiled) <= 1e-3 * R
+    diff = np.concatenate([p - q for p, q in zip(big.centrelines.polygons, tiled.polygons)])
+    diff[:, 2] -= diff[:, 2].mean()
+    assert float(np.linalg.norm(diff, axis=1).max()) <= 1e-3 * R
+    assert big.energy.total == pytest.approx(4.0 * small.energy.total, rel=1e-9)

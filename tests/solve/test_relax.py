@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 import knitcad
 from knitcad.knit.assembly import APEX, NECK_LEFT, NODES_PER_STITCH, SINKER
-from knitcad.solve.relax import fabric_problem
+from knitcad.solve.energy import energy_function, energy_stationarity, hessian_function
+from knitcad.solve.relax import RELAX_CONTACT_STIFFENING, fabric_problem
 
 
 @pytest.fixture(scope="module")
@@ -37,12 +40,34 @@ def test_relaxation_lowers_the_energy_and_keeps_the_locks(paper) -> None:
             np.testing.assert_array_equal(p1[kind::NODES_PER_STITCH][:, axes], p0[kind::NODES_PER_STITCH][:, axes])
 
 
-def test_a_single_cell_fabric_moves_little() -> None:
-    # Every jersey stitch uses one cell, optimized against replicas of itself,
-    # so the relaxation only polishes: 0.10 mm (0.13 R) at most on jersey 3 x 3
-    # when measured; a fifth of R is the bound.
+def test_relaxation_reaches_a_minimum() -> None:
+    """The relaxed jersey 3 x 3 is a minimum of F: stationary, and its Hessian positive semi-definite.
+
+    Stationarity recomputed here from the problem itself, not read from the
+    minimizer: (R / alpha) max |dF/dx| at the relaxed variables below the
+    tolerance (``energy_stationarity``). A minimum, not a saddle: the
+    Hessian's smallest eigenvalue is not negative beyond rounding (1e-9 of
+    the largest; the one energy-free motion, a Z translation of the whole
+    fabric, is a zero eigenvalue). The cells' necks are locked and the
+    relaxation frees their X, so the minimum lies well away from the
+    assembly (the necks spread by about 2 R): it is the minimum that is
+    tested, not a small move.
+    """
     f = knitcad.build("jersey:3x3")
-    moved = max(
-        float(np.abs(a.control_points - b.control_points).max()) for a, b in zip(f.assembled.courses, f.yarns.courses)
+    r = f.relaxation
+    assert r is not None and r.minimization.converged, r.minimization.message
+    prob = fabric_problem(f.assembled)
+    p = f.params
+    w = replace(
+        f.weights,
+        alpha=RELAX_CONTACT_STIFFENING * f.weights.alpha,
+        gamma=RELAX_CONTACT_STIFFENING * f.weights.gamma,
+        curvature=RELAX_CONTACT_STIFFENING * f.weights.curvature,
     )
-    assert moved < 0.2 * f.params.yarn_radius
+    args = (prob.curveset, prob.contacts, p.yarn_radius, p.contact_distance, p.course_spacing, w)
+    _, g = energy_function(*args)(r.minimization.x)
+    crit = energy_stationarity(p.yarn_radius, w)
+    assert crit.measure(g) <= crit.tolerance
+    h = hessian_function(*args)(r.minimization.x).toarray()
+    lam = np.linalg.eigvalsh(0.5 * (h + h.T))
+    assert lam[0] >= -1e-9 * lam[-1]

@@ -56,7 +56,7 @@ try:
     from .closest import close_pairs, close_pairs_among, refine_one
     from .contacts import contact_minima, crossings
     from .energy import T_BENDING, T_CONTACT, T_CURVATURE, T_LENGTH, T_PENETRATION, energy, group_lengths
-    from .hessian import BAND, hessian
+    from .hessian import BAND, hessian, to_dense, to_variable_csr
     from .segments import MIN_YARN_SEPARATION, POWER, coefficients, polyline_crossings, segment_boxes
 finally:
     _config.CACHE_DIR = _saved_cache_dir
@@ -81,6 +81,8 @@ __all__ = [
     "polyline_crossings",
     "refine_one",
     "segment_boxes",
+    "to_dense",
+    "to_variable_csr",
     "warm_up",
 ]
 

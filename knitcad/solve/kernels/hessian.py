@@ -748,3 +748,126 @@ def hessian(
             band, cross_i, cross_j, cross_v, m,
         )  # fmt: skip
     return band, cross_i[:m], cross_j[:m], cross_v[:m]
+
+
+@njit(cache=True)
+def to_dense(band, cross_i, cross_j, cross_v):
+    """The Hessian in the kernels' storage as a dense symmetric (3 N, 3 N) array."""
+    N, K = band.shape[0], band.shape[1]
+    out = np.zeros((3 * N, 3 * N))
+    for i in range(N):
+        for k in range(K):
+            j = i + k
+            if j >= N:
+                break
+            for p in range(3):
+                for q in range(3):
+                    v = band[i, k, p, q]
+                    if v == 0.0:
+                        continue
+                    out[3 * i + p, 3 * j + q] += v
+                    if k > 0:
+                        out[3 * j + q, 3 * i + p] += v
+    for m in range(cross_i.size):
+        i, j = cross_i[m], cross_j[m]
+        for p in range(3):
+            for q in range(3):
+                v = cross_v[m, p, q]
+                out[3 * i + p, 3 * j + q] += v
+                out[3 * j + q, 3 * i + p] += v
+    return out
+
+
+@njit(cache=True)
+def to_variable_csr(band, cross_i, cross_j, cross_v, var, fac, n):
+    """The Hessian over the free variables, CSR, where each node coordinate is at most one variable.
+
+    ``var`` (3 N,) int: the variable node coordinate r is ``fac[r]`` times
+    (-1 for a constant coordinate), so M^T H M has the entry
+    fac[r] fac[c] H[r, c] at (var[r], var[c]). Returns ``indptr`` (n + 1,),
+    ``indices`` and ``data``, duplicates summed, columns sorted in each row.
+    """
+    N, K = band.shape[0], band.shape[1]
+    cap = 2 * 9 * (N * K + cross_i.size)
+    rows = np.empty(cap, dtype=np.int64)
+    cols = np.empty(cap, dtype=np.int64)
+    vals = np.empty(cap)
+    m = 0
+    for i in range(N):
+        for k in range(K):
+            j = i + k
+            if j >= N:
+                break
+            for p in range(3):
+                a = var[3 * i + p]
+                if a < 0:
+                    continue
+                for q in range(3):
+                    v = band[i, k, p, q]
+                    if v == 0.0:
+                        continue
+                    b = var[3 * j + q]
+                    if b < 0:
+                        continue
+                    w = fac[3 * i + p] * fac[3 * j + q] * v
+                    rows[m], cols[m], vals[m] = a, b, w
+                    m += 1
+                    if k > 0:
+                        rows[m], cols[m], vals[m] = b, a, w
+                        m += 1
+    for e in range(cross_i.size):
+        i, j = cross_i[e], cross_j[e]
+        for p in range(3):
+            a = var[3 * i + p]
+            if a < 0:
+                continue
+            for q in range(3):
+                b = var[3 * j + q]
+                if b < 0:
+                    continue
+                w = fac[3 * i + p] * fac[3 * j + q] * cross_v[e, p, q]
+                rows[m], cols[m], vals[m] = a, b, w
+                m += 1
+                rows[m], cols[m], vals[m] = b, a, w
+                m += 1
+    # Counting sort by row, then each row's entries by column, duplicates summed.
+    count = np.zeros(n + 1, dtype=np.int64)
+    for e in range(m):
+        count[rows[e] + 1] += 1
+    start = np.cumsum(count)
+    fill = start[:-1].copy()
+    c_sorted = np.empty(m, dtype=np.int64)
+    v_sorted = np.empty(m)
+    for e in range(m):
+        r = rows[e]
+        c_sorted[fill[r]] = cols[e]
+        v_sorted[fill[r]] = vals[e]
+        fill[r] += 1
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    indices = np.empty(m, dtype=np.int64)
+    data = np.empty(m)
+    where = -np.ones(n, dtype=np.int64)  # position of a column in the current row's output
+    nnz = 0
+    for r in range(n):
+        first = nnz
+        for e in range(start[r], start[r + 1]):
+            c = c_sorted[e]
+            if where[c] >= first:
+                data[where[c]] += v_sorted[e]
+            else:
+                where[c] = nnz
+                indices[nnz] = c
+                data[nnz] = v_sorted[e]
+                nnz += 1
+        # Insertion sort of the row by column (a few dozen entries).
+        for t in range(first + 1, nnz):
+            c, v = indices[t], data[t]
+            u = t - 1
+            while u >= first and indices[u] > c:
+                indices[u + 1] = indices[u]
+                data[u + 1] = data[u]
+                u -= 1
+            indices[u + 1] = c
+            data[u + 1] = v
+        indptr[r + 1] = nnz
+    return indptr, indices[:nnz], data[:nnz]
