@@ -95,3 +95,48 @@ def test_files_and_glb_are_checked_when_present(model, tmp_path, extra, words) -
         read_report(path)
     path.write_text(json.dumps(model.report({"files": ["yarns.json", "report.json"]})))
     assert read_report(path)["files"] == ["yarns.json", "report.json"]
+
+
+def test_every_minimization_is_stated(model) -> None:
+    """Format 3: the eight cells and the relaxation, each with its method, final F, gradient against tolerance."""
+    rep = model.report()
+    recs = rep["minimizations"]
+    assert [r["stage"] for r in recs][-1] == "relaxation"
+    assert len(recs) == 9  # cells optimized in this build or read from a format-3 cache entry
+    for r in recs:
+        assert r["method"] == "newton" and r["converged"]
+        assert r["gradient_norm"] <= r["tolerance"]
+        assert np.isfinite(r["final_energy"])
+    relax = rep["relaxation"]["minimization"]
+    assert relax["final_energy"] == pytest.approx(rep["relaxation"]["energy_after"], rel=1e-12)
+    assert "warnings" not in rep
+
+
+def test_a_run_that_did_not_converge_says_so(model) -> None:
+    """A minimization that stopped short is a warning in the report (the geometry's checks decide the rest)."""
+    from dataclasses import replace
+
+    from knitcad.io.report import minimization_records, minimization_warnings
+
+    r = model.relaxation
+    stopped = replace(r, minimization=replace(r.minimization, converged=False, gradient_norm=1e-3, message="stopped"))
+    recs = minimization_records([], stopped)
+    assert recs[0]["converged"] is False
+    (w,) = minimization_warnings(recs)
+    assert w.startswith("relaxation: the minimizer did not converge") and "1e-09" in w
+
+
+def test_reports_of_format_2_still_read(model, tmp_path) -> None:
+    """A format-2 report (no minimization records, the relaxation block of before) reads as before."""
+    rep = model.report()
+    rep["format_version"] = 2
+    for key in ("minimizations", "warnings"):
+        rep.pop(key, None)
+    rep["relaxation"].pop("minimization")
+    path = tmp_path / "v2.json"
+    path.write_text(json.dumps(rep))
+    assert read_report(path)["format_version"] == 2
+    rep["format_version"] = REPORT_FORMAT_VERSION + 1
+    path.write_text(json.dumps(rep))
+    with pytest.raises(UsageError, match="not one this knitcad reads"):
+        read_report(path)
