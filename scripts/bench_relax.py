@@ -27,7 +27,9 @@ run: 1e-13, as far as double precision goes). ``--save DIR`` writes each case's 
 ``--reference DIR`` compares them with a reference run's: F's relative
 difference and the largest distance between the centrelines, sampled 64
 points a segment and measured to the nearest point of the reference curve
-(curves, not control points, which can slide along them), in R.
+(curves, not control points, which can slide along them), in R, after
+removing the mean Z offset (a Z translation of the whole fabric costs no
+energy: nothing locks Z; the offset is reported).
 
 The figures it prints are one run on whatever machine ran it: give ``uptime``
 beside them.
@@ -218,6 +220,10 @@ def compare(row: dict, save: str, reference: str) -> None:
     R = float(b["R"])
     row["F_reference"] = float(b["F"])
     row["F_rel_to_reference"] = float(a["F"]) / float(b["F"]) - 1.0
+    # The one energy-free motion (no lock holds Z): a Z translation of the whole fabric, removed.
+    dz = float(np.mean(np.concatenate([p[:, 2] - q[:, 2] for p, q in zip(pa, pb)])))
+    pa = [p - np.array([0.0, 0.0, dz]) for p in pa]
+    row["z_offset_to_reference_R"] = dz / R
     row["curve_distance_to_reference_R"] = max(curve_distance(pa, pb, R), curve_distance(pb, pa, R))
 
 

@@ -166,7 +166,7 @@ _DEBUG = bool(os.environ.get("KNITCAD_MINIMIZE_DEBUG"))
 MU_MIN = 1e-8
 
 #: Variables up to which the Newton system is solved dense (LAPACK Cholesky).
-DENSE_LIMIT = 1500
+DENSE_LIMIT = 300
 
 
 @dataclass(frozen=True)

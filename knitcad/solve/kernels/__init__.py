@@ -88,7 +88,7 @@ __all__ = [
 
 
 def warm_up() -> str:
-    """Compile or load every kernel by running it on two small crossing curves.
+    """Compile or load every kernel (the Hessian's too) by running it on two small crossing curves.
 
     Compiling takes about half a minute on the first run after an install;
     loading the cached code about a second. Returns the numba version.
@@ -110,8 +110,7 @@ def warm_up() -> str:
     groups = np.arange(8, dtype=np.int64).reshape(2, 4)
     gt = np.array([0.25, 0.75])
     gw = np.array([0.5, 0.5])
-    energy(
-        nodes,
+    static = (
         window.astype(np.int64),
         seg_piece,
         seg_local,
@@ -144,6 +143,11 @@ def warm_up() -> str:
         gt,
         gw,
     )
+    energy(nodes, *static)
+    band, ci, cj, cv = hessian(nodes, *static)
+    to_dense(band, ci, cj, cv)
+    var = np.arange(3 * nodes.shape[0], dtype=np.int64)
+    to_variable_csr(band, ci, cj, cv, var, np.ones(var.size), var.size)
     coef = coefficients(nodes, window.astype(np.int64))
     close_pairs(
         coef, window.astype(np.int64), seg_piece, seg_local, seg_piece, seg_pos, active, seg0, nseg, 3.0, 6, True
