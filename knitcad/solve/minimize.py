@@ -12,22 +12,17 @@ relaxation) and the mechanics stage's equilibria come out of
   tolerance`` -- a residual force, never "the optimizer stopped".
 
 The method (``method="newton"``): Newton steps with Levenberg-Marquardt
-damping where H is not positive definite. Each iteration solves
-``(H + mu Dm) p = -g`` by a Cholesky factorization, ``Dm`` the identity
-(or ``step_weights`` squared) times the median of ``|diag H|``, so mu is
-dimensionless; mu is the least damping that makes the system positive
-definite (0 where H is), tried from a quarter of the last one up by fours
-(a factorization that fails raises mu before any evaluation). The step is
-accepted when the actual decrease of
-F is at least ``eta`` times the decrease the quadratic model predicts. A
-trust region bounds the step's largest coordinate (``max_step`` at most):
-a rejected step first teaches the model the curvature it missed (a
-rank-one secant term from the gradient at the rejected point, up to
-:data:`MAX_SECANT` per iteration, solved with the same factorization by
-Woodbury's formula), then is shortened (the minimizer of the quadratic
-through F(0), F'(0), F(t), within [0.1 t, 0.5 t]); a good step on the
-boundary triples the radius. Near the minimum mu -> 0 and the steps are
-Newton's, which converge quadratically.
+damping, a trust region in the damping parameter. Each iteration solves
+``(H + mu Dm) p = -g`` by a Cholesky factorization, ``Dm`` the diagonal of
+``|H|`` (Marquardt's scaling: the damping is dimensionless, so variables of
+different units -- positions, angles -- are damped alike); a factorization
+that fails (H + mu Dm not positive definite, where H is indefinite) raises
+mu before any evaluation. The step is accepted when the actual decrease of
+F is at least ``eta`` times the decrease the quadratic model predicts;
+mu then falls (Nielsen's rule, ``mu *= max(1/3, 1 - (2 rho - 1)^3)``), and
+rises by a doubling factor when it is not. Far from the minimum mu is
+large and the steps are short, scaled gradient steps; near it mu -> 0 and
+the steps are Newton's, which converge quadratically.
 
 Why this method (the measurements are in ``docs/minimizer.md``): the
 energies here have a few very soft directions (a periodic jersey cell's legs
@@ -152,10 +147,6 @@ class NewtonOptions:
         for n <= :data:`DENSE_LIMIT`, else sparse), ``"dense"``, ``"sparse"``
         (SuperLU on the symmetric pattern, positive definiteness read from
         its pivots).
-    globalization : str
-        ``"trust-region"`` (the radius persists between iterations) or
-        ``"line-search"`` (every iteration starts from ``max_step`` and
-        backtracks): measured, the trust region needs fewer evaluations.
     """
 
     max_iterations: int = 500
@@ -173,29 +164,6 @@ _DEBUG = bool(os.environ.get("KNITCAD_MINIMIZE_DEBUG"))
 
 #: Smallest non-zero damping tried.
 MU_MIN = 1e-8
-
-#: Rank-one corrections of the model per iteration at most (see :func:`_newton`).
-MAX_SECANT = 4
-
-
-def _model_hv(h: Any, us: list[FloatArray], v: FloatArray) -> FloatArray:
-    """(H + sum u u^T) v."""
-    out = _hess_vec(h, v)
-    for u in us:
-        out = out + u * float(u @ v)
-    return out
-
-
-def _woodbury_solve(
-    solve: Callable[[FloatArray], FloatArray], us: list[FloatArray], ws: list[FloatArray], b: FloatArray
-) -> FloatArray:
-    """(A + U^T U)^-1 b from A's solve and W = A^-1 U (Woodbury)."""
-    z = np.asarray(solve(b)).reshape(-1)
-    if us:
-        u, w = np.array(us), np.array(ws)
-        z = z - w.T @ np.linalg.solve(np.eye(len(us)) + u @ w.T, u @ z)
-    return z
-
 
 #: Variables up to which the Newton system is solved dense (LAPACK Cholesky).
 DENSE_LIMIT = 300
@@ -451,13 +419,6 @@ def _newton(
             message = f"H + mu D is not positive definite up to mu = {opts.max_damping:g}; gradient {gnorm:.3g}"
             break
         lowered = mu == first
-        # Curvature the model missed on a rejected step (a term that switched
-        # on along it: a new contact), learnt as rank-one terms u u^T
-        # (Woodbury on the factorization): U (k, n), W = A^-1 U.
-        us: list[FloatArray] = []
-        ws: list[FloatArray] = []
-        solve = factor.solve
-        assert solve is not None
         hp = _hess_vec(h, p)
         gp, php = float(g @ p), float(p @ hp)
         accepted = False
@@ -502,24 +463,7 @@ def _newton(
                 break
             if t * length <= 1e-15 * (1.0 + float(np.abs(x).max())):
                 break
-            # A rejected step's gradient says what curvature the model missed
-            # (a term that switched on along it: a new contact, a wall of the
-            # interpenetration term): y = g(x + s) - g(x) - H s. Learn it as
-            # a rank-one term y y^T / y^T s (a secant, BFGS-like) and take the
-            # corrected model's step, before shortening the step at all.
-            if len(us) < MAX_SECANT and np.isfinite(f_new):
-                y = g_new - g - _model_hv(h, us, step)
-                ys = float(y @ step)
-                if ys > 1e-12 * float(np.linalg.norm(y)) * float(np.linalg.norm(step)):
-                    u = y / math.sqrt(ys)
-                    us.append(u)
-                    ws.append(np.asarray(solve(u)).reshape(-1))
-                    p = -_woodbury_solve(solve, us, ws, g)
-                    gp, php = float(g @ p), float(p @ _model_hv(h, us, p))
-                    length = float(np.abs(p if sw is None else p * sw).max()) if n else 0.0
-                    t = 1.0 if length <= radius else radius / length
-                    continue
-            # Otherwise back along the direction: the minimizer of the quadratic through
+            # Back along the direction: the minimizer of the quadratic through
             # F(0), F'(0) and F(t), kept within [0.1 t, 0.5 t] (a wall of the
             # interpenetration term makes F(t) huge and the quadratic's guess
             # far too short).
