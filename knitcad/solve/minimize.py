@@ -147,6 +147,10 @@ class NewtonOptions:
         for n <= :data:`DENSE_LIMIT`, else sparse), ``"dense"``, ``"sparse"``
         (SuperLU on the symmetric pattern, positive definiteness read from
         its pivots).
+    globalization : str
+        ``"trust-region"`` (the radius persists between iterations) or
+        ``"line-search"`` (every iteration starts from ``max_step`` and
+        backtracks): measured, the trust region needs fewer evaluations.
     """
 
     max_iterations: int = 500
