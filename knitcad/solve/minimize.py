@@ -169,6 +169,9 @@ _DEBUG = bool(os.environ.get("KNITCAD_MINIMIZE_DEBUG"))
 #: Smallest non-zero damping tried.
 MU_MIN = 1e-8
 
+#: F's rounding, in units of eps |F|: below it a predicted decrease is noise.
+F_PRECISION = 1e4
+
 #: Variables up to which the Newton system is solved dense (LAPACK Cholesky).
 DENSE_LIMIT = 300
 
@@ -377,7 +380,13 @@ def _newton(
     trace = [(nfev, f, gnorm)]
     last_step = math.nan
     message = ""
-    tiny = 8.0 * np.finfo(float).eps
+    # F's rounding: a sum of thousands of terms, some of them from iterative
+    # solves (closest points), jitters above eps |F|. Near the minimum of
+    # garter 3 x 4 (R + 25 %) the last Newton step (8e-7 R) predicted a
+    # decrease of 5e-14 and F rose by 7e-13 along it, about 10 eps |F|: the
+    # run stalled at a gradient of 1.7e-9 with 8 eps |F| as the threshold.
+    # F_PRECISION leaves room for larger fabrics' longer sums.
+    tiny = F_PRECISION * np.finfo(float).eps
     sw = opts.step_weights
     factorizations = 0
     t_fun = t_hess = t_fact = 0.0
@@ -445,7 +454,9 @@ def _newton(
                 rho = -math.inf
             elif predicted <= tiny * max(abs(f), 1.0):
                 # At F's precision limit the ratio is noise: take the step if
-                # it does not raise F beyond rounding and lowers the gradient.
+                # it does not raise F beyond its rounding and lowers the
+                # gradient (the stationarity measure decides, as it does at
+                # the end).
                 ok = crit.measure(g_new) < gnorm and actual >= -tiny * max(abs(f), 1.0)
                 rho = 1.0 if ok else -math.inf
             else:
