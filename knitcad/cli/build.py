@@ -14,6 +14,7 @@ from .common import (
     executor_from,
     failed_report,
     gap_summary,
+    minimization_lines,
     params_from,
     pattern_from,
     refuse_oversize,
@@ -113,6 +114,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         built = f"{done.n_solids} solids" if done.n_solids is not None else "no solids built"
         print(f"  unit cells: {'from cache' if model.unit_cells.from_cache else 'optimized'}; {built}", file=out)
         print("  " + gap_summary(done.report), file=out)
+        for line in minimization_lines(done.report):
+            print("  " + line, file=out)
         interference = done.interference
         if interference is None:
             print("  interference: not checked (--no-check)", file=out)
