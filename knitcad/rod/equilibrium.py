@@ -161,4 +161,50 @@ def minimize_free(
     z[free] = res.x
     ev = at(res.x)
     r, typ, lim = _check(ev, free, tol)
-    return Equilibrium(z, ev, r, typ, lim, int(res.nit), r <= lim, str(res.message))
+    nit = int(res.nit)
+    message = str(res.message)
+    # A stationary point that is not a minimum (a symmetric state the iterates never left: the
+    # gradient along the symmetry-breaking direction is zero there): step down its most negative
+    # curvature and minimize again, so the path follows stable equilibria.
+    for _ in range(STABILITY_RETRIES):
+        if r > lim:
+            break
+        v = _unstable_direction(ev, free)
+        if v is None:
+            break
+        y = res.x + (STABILITY_KICK * trust_radius / float(np.abs(v).max())) * v
+        res = minimize(
+            fun,
+            y,
+            jac=jac,
+            hess=hess,
+            method="trust-exact",
+            callback=callback,
+            options={"gtol": 1e-300, "maxiter": tol.max_iterations, "initial_trust_radius": trust_radius},
+        )
+        z[free] = res.x
+        ev = at(res.x)
+        r, typ, lim = _check(ev, free, tol)
+        nit += int(res.nit)
+        message = f"{res.message} (after leaving an unstable equilibrium)"
+    return Equilibrium(z, ev, r, typ, lim, nit, r <= lim, message)
+
+
+#: Times an unstable equilibrium is left along its most negative curvature.
+STABILITY_RETRIES = 3
+#: The step down that curvature, as a fraction of the trust radius (largest component).
+STABILITY_KICK = 0.2
+#: Negative curvature below this fraction of the largest diagonal entry counts as instability.
+STABILITY_THRESHOLD = 1e-9
+
+
+def _unstable_direction(ev: Evaluation, free: IntArray) -> FloatArray | None:
+    """The eigenvector of the free Hessian's most negative eigenvalue, or None if it is positive semi-definite."""
+    H = ev.hessian
+    if H is None or free.size > 4000:
+        return None
+    Hf = np.asarray(H[free][:, free].toarray())
+    w, V = np.linalg.eigh(0.5 * (Hf + Hf.T))
+    if w[0] >= -STABILITY_THRESHOLD * float(np.abs(np.diag(Hf)).max()):
+        return None
+    return np.asarray(V[:, 0])

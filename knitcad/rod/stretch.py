@@ -595,6 +595,9 @@ def stretch(
     # --- strain 0: the rest state.
     relax_case = load_case(FREE)
     relaxation: list[StepRecord] = []
+    # The homotopy starts from the built state with its natural curvature (the frame model: the
+    # magnitude model's free spin of the section left its first step singular, 200 Newton
+    # iterations without converging on jersey).
     curv = reference(polys, "as-built", K, R)
     prob = _Problem(m, S, n_cols, material, curv, K, _free_indices(m, S, relax_case))
     if options.reference == "straight":

@@ -34,10 +34,13 @@ def _point(P, w):
 
 
 @njit(cache=True)
-def _foot(x, Pb, iterations):
-    """Return (t, stationary) for the closest point of segment Pb (4, 3) to x within [0, 1]."""
+def _foot(x, Pb, iterations, seed):
+    """Return (t, stationary) for the closest point of segment Pb (4, 3) to x within [0, 1].
+
+    Started from ``seed`` (the previous sample's foot) when it is in [0, 1], else from the best of 9 points.
+    """
     best, t = np.inf, 0.5
-    for k in range(9):
+    for k in range(9 if not 0.0 <= seed <= 1.0 else 0):
         tk = k / 8.0
         w = basis(tk, 0)
         e = 0.0
@@ -46,6 +49,8 @@ def _foot(x, Pb, iterations):
             e += v * v
         if e < best:
             best, t = e, tk
+    if 0.0 <= seed <= 1.0:
+        t = seed
     f1 = 0.0
     for _ in range(iterations):
         w0 = basis(t, 0)
@@ -145,6 +150,9 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
             for d in range(3):
                 Pa[j, d] = nodes[window[sa, j], d]
                 Pb[j, d] = nodes[window[sb, j], d]
+        Hacc = np.zeros((24, 24))
+        used = False
+        seed = -1.0
         for i in range(K):
             x = _point(Pa, w0s[i])
             # Quick rejection: the sample farther than 2 R from b's box.
@@ -153,8 +161,10 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
                 if x[d] < lo[sb, d] - D or x[d] > hi[sb, d] + D:
                     far = True
             if far:
+                seed = -1.0
                 continue
-            t, stationary = _foot(x, Pb, 30)
+            t, stationary = _foot(x, Pb, 30, seed)
+            seed = t if stationary else -1.0
             if not stationary or t >= 1.0:
                 continue
             wb0 = basis(t, 0)
@@ -212,14 +222,22 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
                 for d in range(3):
                     gG[3 * j + d] = Jw[j] * r[d]
             ddpsi = 2.0 * wgt * c  # d2(w psi)/dg2
-            H = np.empty((24, 24))
+            # d2(w psi) = psi'' grad g grad g^T + psi' (hess G / g - grad G grad G^T / g^3).
+            inv_tt = 1.0 / Ftt if Ftt > 0.0 else 0.0
+            a_ = dpsi / g
+            b_ = ddpsi / g2 - dpsi / (g * g2)
             for p in range(24):
                 jp, dp = p // 3, p % 3
+                fp = Fzt[p] * inv_tt
+                gp = gG[p] * b_
                 for qq in range(24):
-                    jq, dq = qq // 3, qq % 3
-                    hG = (Jw[jp] * Jw[jq] if dp == dq else 0.0) - (Fzt[p] * Fzt[qq] / Ftt if Ftt > 0.0 else 0.0)
-                    hg = hG / g - gG[p] * gG[qq] / (g * g2)
-                    H[p, qq] = ddpsi * gG[p] * gG[qq] / g2 + dpsi * hg
+                    hG = -fp * Fzt[qq]
+                    if dp == qq % 3:
+                        hG += Jw[jp] * Jw[qq // 3]
+                    Hacc[p, qq] += a_ * hG + gp * gG[qq]
+            used = True
+        if hessian and used:
+            # One block per pair of segments: every sample of sa against sb shares their 8 nodes.
             if nh + 576 > cap:
                 while nh + 576 > cap:
                     cap *= 2
@@ -236,6 +254,6 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
                     nq = window[sa, jq] if jq < 4 else window[sb, jq - 4]
                     rows[nh] = 3 * np_ + dp
                     cols[nh] = 3 * nq + dq
-                    vals[nh] = H[p, qq]
+                    vals[nh] = Hacc[p, qq]
                     nh += 1
     return energy, G, rows[:nh], cols[:nh], vals[:nh], rec[:nr]
