@@ -41,6 +41,7 @@ if TYPE_CHECKING:
     from .cad.periodic import PeriodicCell, TiledCheck
     from .fea.abaqus import Material, TransverselyIsotropic
     from .fea.pipeline import MeshRun
+    from .rod.stretch import StretchResult
 
 #: The pattern built when none is given: the paper's 4 x 4 test.
 DEFAULT_PATTERN = "paper"
@@ -541,6 +542,24 @@ class FabricModel:
         return run
 
     # -- report -------------------------------------------------------------
+    def stretch(self, load: str, strain: float | None = None, **options: Any) -> StretchResult:
+        """Stretch the periodic cell with the rod model (:func:`knitcad.rod.stretch.stretch`).
+
+        ``options`` are the other fields of :class:`~knitcad.rod.stretch.StretchOptions`
+        (``steps``, ``reference``, ``youngs_modulus``, ``poisson_ratio``, ``save_at``, ``refine``).
+        Returns the curve, the saved states and the rest lattice; raises
+        :class:`~knitcad.rod.stretch.StretchStopped` (its ``result`` the curve so far) if the run stops early.
+        """
+        from .rod.stretch import StretchOptions
+        from .rod.stretch import stretch as rod_stretch
+
+        if not self.periodic:
+            raise ParameterError("stretch needs a periodic cell: build it with periodic=True")
+        t0 = time.perf_counter()
+        result = rod_stretch(self.yarns, StretchOptions(load=load, strain=strain, **options), progress=self.progress)
+        self.timings["stretch"] = time.perf_counter() - t0
+        return result
+
     def report(self, sections: dict[str, Any] | None = None) -> dict[str, Any]:
         """Return everything ``report.json`` holds (:func:`knitcad.io.report.build_report`).
 

@@ -37,6 +37,7 @@ class Stage(Enum):
     GLB = "glb"
     PREVIEW = "preview"
     MESH = "mesh"
+    STRETCH = "stretch"
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,10 @@ COSTS: dict[Stage, StageCost] = {
     Stage.GLB: StageCost(0.25, 1.0),
     Stage.PREVIEW: StageCost(0.004, 0.1),
     Stage.MESH: StageCost(0.5, 4.0),
+    # stretch (the rod model, a periodic cell): jersey 1 x 1 to 50 % with the default 50 steps
+    # (relaxation included) took 27-45 s on the loaded development machine; the cost per stitch of
+    # the repeat grows with the contacts, so the dearer figure, with room.
+    Stage.STRETCH: StageCost(60.0, 5.0),
 }
 #: A periodic cell's stages where they cost more than a free fabric's, per stitch of the repeat: its
 #: pieces are split from the tubes and their cut faces paired (solids, the box's choice included), the

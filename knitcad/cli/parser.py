@@ -12,7 +12,7 @@ from typing import Any, NoReturn
 from .._version import __version__
 from ..knit.pattern import PRESETS
 from ..params import FabricParams
-from . import build, cells, check, mesh, preview, report, sweep
+from . import build, cells, check, mesh, preview, report, stretch, sweep
 from .common import PROG, error_line
 
 
@@ -235,7 +235,7 @@ def make_parser() -> Parser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     sub.required = True
-    for command in (build, check, cells, report, preview, mesh, sweep):
+    for command in (build, check, cells, report, preview, mesh, stretch, sweep):
         command.register(sub, shared)
     parser.commands = MappingProxyType(sub.choices)
     return parser
