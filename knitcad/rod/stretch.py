@@ -777,3 +777,30 @@ __all__ = [
     "replace",
     "stretch",
 ]
+
+
+def equilibrium_at(fabric: FabricCentrelines, result: StretchResult, start: RodState, strain: float) -> StepRecord:
+    """The equilibrium at ``strain`` of ``result``'s problem, started from the state ``start`` (a check of the curve).
+
+    The same model, reference, rest lattice and tolerance as ``result``; used
+    for the finite-difference check of the stress (:mod:`knitcad.rod.checks`).
+    """
+    o = result.options
+    case = o.case
+    R = fabric.params.yarn_radius
+    polys = refine_polygons(fabric.polygons, o.refine)
+    m, S = len(polys), polys[0].shape[0] - 3
+    ref = reference(polys, o.reference, result.samples_per_segment, R)
+    prob = _Problem(
+        m, S, fabric.pattern.n_cols, result.material, ref, result.samples_per_segment, _free_indices(m, S, case)
+    )
+    rest_lat = result.rest.lattice
+    z = pack(list(start.centrelines.polygons), start.lattice)
+    n = 3 * m * S
+    if case.driven is not None:
+        k = LATTICE.index(case.driven)
+        z[n + k] = rest_lat[L2X] + strain * rest_lat[L2Y] if case.component == "xy" else rest_lat[k] * (1.0 + strain)
+    eq = minimize_free(prob.model(z), z, prob.free, o.tolerance, MAX_MOVE * R)
+    if not eq.converged:
+        raise StretchStopped(f"no equilibrium at strain {strain:g}: residual {eq.residual:.3g} N", result)
+    return _record(prob, eq, strain, case, rest_lat, 0.0, 0, False)

@@ -10,7 +10,7 @@ arc-length weights ``sw`` (S, K) (zero for non-active segments).
 For each active sample x (a fixed material point) and each segment b of
 another yarn, or of its own yarn at least ``separation`` segments away, whose
 box comes within ``2 R`` of it, the local minimum of |x - C_b(t)| over
-t in [0, 1) is found by safeguarded Newton; a stationary point inside the
+t in [0, 1 - JOINT) is found by safeguarded Newton; a stationary point inside the
 segment with distance g < 2 R contributes ``0.5 w psi(g)``, psi(g) =
 ``(E*/4) (2R - g)^2`` (see :mod:`knitcad.rod.energy`). Gradient by the
 envelope theorem; the Hessian includes the foot point's sensitivity
@@ -23,6 +23,9 @@ import numpy as np
 from numba import njit
 
 from ...solve.kernels.segments import basis, box_pairs
+
+#: Feet within this of a segment's end (in its parameter) belong to the next segment.
+JOINT = 1e-9
 
 
 @njit(cache=True)
@@ -165,7 +168,8 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
                 continue
             t, stationary = _foot(x, Pb, 30, seed)
             seed = t if stationary else -1.0
-            if not stationary or t >= 1.0:
+            # A foot at the joint with the next segment is that segment's (at its t = 0): counted once.
+            if not stationary or t >= 1.0 - JOINT:
                 continue
             wb0 = basis(t, 0)
             wb1 = basis(t, 1)
