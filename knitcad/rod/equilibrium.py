@@ -108,7 +108,9 @@ def minimize_free(
     tol : ForceTolerance
         The equilibrium test.
     trust_radius : float
-        Largest Newton step (2-norm of the change of the free unknowns, mm).
+        Largest Newton step (2-norm of the change of the free unknowns, mm): no control point
+        moves farther in one iteration, so a yarn cannot jump through another between two
+        evaluations (it would have to cross the contact energy's barrier, which no descent does).
 
     Returns
     -------
@@ -156,7 +158,12 @@ def minimize_free(
         hess=hess,
         method="trust-exact",
         callback=callback,
-        options={"gtol": 1e-300, "maxiter": tol.max_iterations, "initial_trust_radius": trust_radius},
+        options={
+            "gtol": 1e-300,
+            "maxiter": tol.max_iterations,
+            "initial_trust_radius": trust_radius,
+            "max_trust_radius": trust_radius,
+        },
     )
     z[free] = res.x
     ev = at(res.x)
@@ -180,7 +187,12 @@ def minimize_free(
             hess=hess,
             method="trust-exact",
             callback=callback,
-            options={"gtol": 1e-300, "maxiter": tol.max_iterations, "initial_trust_radius": trust_radius},
+            options={
+                "gtol": 1e-300,
+                "maxiter": tol.max_iterations,
+                "initial_trust_radius": trust_radius,
+                "max_trust_radius": trust_radius,
+            },
         )
         z[free] = res.x
         ev = at(res.x)

@@ -507,7 +507,7 @@ class _Path:
         order = crossing_order(self.prob.cell, self.prob.cell.nodes(eq.z)) if self.prob.cell is not None else None
         if self.order is not None and order is not None:
             bad = flipped(self.order, order)
-            if bad:
+            if bad and _closest_on_the_way(self.prob, self.z, eq.z) < PASS_DISTANCE * self.radius:
                 return None, move, f"yarns would pass through one another: {bad[0]}"
         if move > MAX_MOVE * self.radius and not last:
             return None, move, f"a control point moved {move / self.radius:.3g} R (> {MAX_MOVE:g} R)"
@@ -517,6 +517,25 @@ class _Path:
     def accept(self, eq: Equilibrium, d: float) -> None:
         self.z_prev, self.z, self.step_prev = self.z, eq.z, d
         self.order = getattr(self, "order_next", None)
+
+
+#: A crossing that changed order is a yarn through another only if, on the straight way from one
+#: state to the other, two centrelines come closer than this (in R): two yarns that went round each
+#: other, or two crossings that traded places, keep their distance.
+PASS_DISTANCE = 0.5
+#: Points on that way.
+PASS_SAMPLES = 20
+
+
+def _closest_on_the_way(prob: _Problem, z0: FloatArray, z1: FloatArray) -> float:
+    """Smallest centreline distance between any two yarns on the linear way from z0 to z1 (mm; 2 R if never closer)."""
+    closest = 2.0 * prob.material.radius
+    for k in range(1, PASS_SAMPLES):
+        z = z0 + (k / PASS_SAMPLES) * (z1 - z0)
+        rec = prob.model(z).evaluate(z, hessian=False).contacts
+        if rec.shape[0]:
+            closest = min(closest, float(rec[:, 4].min()))
+    return closest
 
 
 def _march(
@@ -547,6 +566,8 @@ def _march(
             if snap:
                 path.snaps.append(value + d)
             path.accept(eq, d)
+            if snap:
+                path.z_prev = None  # no secant through a jump
             value += d
             on_state(eq, value, move, halvings, snap)
             d_try = min(2.0 * d, nominal)

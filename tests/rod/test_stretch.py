@@ -1,0 +1,107 @@
+"""The rod model's stretch: against the solid FE, its stress as the energy's derivative, garter to 20 %."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import knitcad
+from knitcad.errors import ParameterError
+from knitcad.rod.checks import derivative_check, work_balance
+from knitcad.rod.stretch import StretchOptions, stretch
+
+FE = json.loads((Path(__file__).parent / "fe_jersey_friction0.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def jersey():
+    return knitcad.build("k", periodic=True).yarns
+
+
+def _onset(strain, stress, floor):
+    """Where the stress starts to rise: the first two points above ``floor`` extrapolated back to zero."""
+    i = int(np.argmax(stress > floor))
+    s0, s1, n0, n1 = strain[i], strain[i + 1], stress[i], stress[i + 1]
+    return float(s0 - n0 * (s1 - s0) / (n1 - n0))
+
+
+def test_against_the_fe_at_half_a_percent(jersey) -> None:
+    """Jersey 1 x 1, as-built, E 1000, nu 0.35, against CalculiX at friction 0 (stored, same cell).
+
+    Along X the response at 0.5 % is the yarn's bending with the gaps open (linear in both
+    models), so the stress at 0.5 % is the initial tangent times 0.5 %: within 15 %, the issue's
+    target for the tangent (measured +10 %: the rod's section is rigid in its plane, and the FE's
+    C3D20R sweep is 0.3 % soft in bending). Along Y both carry nothing until the loops meet: the
+    strain where the stress starts to rise within 30 % (measured 0.38 % against 0.42 %; the FE's
+    quadratic faces sit 0.0047-0.0050 mm apart at the contacts, not 0.0050).
+    """
+    xx = stretch(jersey, StretchOptions(load="strain-xx", strain=0.005, steps=10, reference="as-built"))
+    fe = FE["jersey_strain-xx"]
+    fe_at = float(np.interp(0.005, fe["strain"], fe["stress_N_per_mm"]))
+    assert xx.stress[-1] == pytest.approx(fe_at, rel=0.15)
+    yy = stretch(jersey, StretchOptions(load="strain-yy", strain=0.006, steps=24, reference="as-built"))
+    assert np.all(yy.stress[yy.strain < 0.003] < 1e-12)  # the loops slide freely until they meet
+    fe = FE["jersey_strain-yy"]
+    fe_onset = _onset(np.array(fe["strain"]), np.array(fe["stress_N_per_mm"]), 1e-9)
+    assert _onset(yy.strain, yy.stress, 1e-9) == pytest.approx(fe_onset, rel=0.30)
+
+
+@pytest.fixture(scope="module")
+def jersey_yy(jersey):
+    """Jersey 1 x 1, naturally straight yarn, strain-yy to 15 % with states at 5 and 10 %."""
+    return stretch(jersey, StretchOptions(load="strain-yy", strain=0.15, steps=15, save_at=(0.05, 0.1)))
+
+
+def test_stress_is_the_energys_derivative(jersey, jersey_yy) -> None:
+    """At three strains the stress agrees with the central difference of E* (h = 1e-4) to 1e-4."""
+    assert len(jersey_yy.states) == 3
+    for state in jersey_yy.states:
+        check = derivative_check(jersey, jersey_yy, state, step=1e-4)
+        assert check.relative_error < 1e-4, check
+
+
+def test_work_of_the_stress_is_the_energy_change(jersey_yy) -> None:
+    """Along the curve (no snap on it) the trapezoidal work equals E*(end) - E*(0) within 1 %."""
+    assert not jersey_yy.snaps
+    (balance,) = work_balance(jersey_yy)
+    assert balance.energy_change > 0
+    assert balance.relative_error < 0.01
+
+
+def test_every_state_is_an_equilibrium(jersey_yy) -> None:
+    """Residual below the tolerance at every step, and the rest state carries no stress."""
+    for r in jersey_yy.records:
+        assert r.residual <= r.limit
+    assert abs(jersey_yy.records[0].stress) < 1e-6
+
+
+def test_garter_to_twenty_percent(jersey) -> None:
+    """Garter (k;p) cell, straight yarn, strain-yy to 20 %: the stress rises at every step once the loops carry it."""
+    garter = knitcad.build("k;p", periodic=True).yarns
+    res = stretch(garter, StretchOptions(load="strain-yy", strain=0.2, steps=20))
+    assert res.completed and res.strain[-1] == pytest.approx(0.2)
+    s = res.stress
+    start = int(np.argmax(s > 1e-3))
+    assert np.all(np.diff(s[start:]) > 0)
+    assert s[-1] > 0.01
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"load": "strain-xx"}, "needs a strain"),
+        ({"load": "strain-xx", "strain": 0.0}, "positive"),
+        ({"load": "strain-xx", "strain": float("nan")}, "positive"),
+        ({"load": "free", "strain": 0.1}, "no strain"),
+        ({"load": "tension-course", "strain": 0.1}, "free-edge"),
+        ({"load": "strain-xx", "strain": 0.1, "youngs_modulus": -1.0}, "youngs_modulus"),
+        ({"load": "strain-xx", "strain": 0.1, "save_at": (0.2,)}, "save-at"),
+        ({"load": "strain-xx", "strain": 0.1, "reference": "bent"}, "reference"),
+    ],
+)
+def test_bad_options_name_what_is_wrong(kwargs, words) -> None:
+    with pytest.raises(ParameterError, match=words):
+        StretchOptions(**kwargs)
