@@ -161,7 +161,7 @@ def minimize_free(
         options={
             "gtol": 1e-300,
             "maxiter": tol.max_iterations,
-            "initial_trust_radius": trust_radius,
+            "initial_trust_radius": 0.5 * trust_radius,
             "max_trust_radius": trust_radius,
         },
     )
@@ -190,7 +190,7 @@ def minimize_free(
             options={
                 "gtol": 1e-300,
                 "maxiter": tol.max_iterations,
-                "initial_trust_radius": trust_radius,
+                "initial_trust_radius": 0.5 * trust_radius,
                 "max_trust_radius": trust_radius,
             },
         )
