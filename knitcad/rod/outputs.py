@@ -111,7 +111,7 @@ def tiled_paths(state: RodState, tiles: int = 3) -> list[YarnPath]:
     p1 = np.array([lat[0], lat[1], 0.0])
     p2 = np.array([lat[2], lat[3], 0.0])
     first = -(tiles // 2)
-    paths = []
+    paths: list[YarnPath] = []
     for b in range(first, first + tiles):
         for j, c in enumerate(state.centrelines.courses):
             poly = c.control_points

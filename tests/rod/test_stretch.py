@@ -78,8 +78,13 @@ def test_every_state_is_an_equilibrium(jersey_yy) -> None:
     assert abs(jersey_yy.records[0].stress) < 1e-6
 
 
+@pytest.mark.slow
 def test_garter_to_twenty_percent(jersey) -> None:
-    """Garter (k;p) cell, straight yarn, strain-yy to 20 %: the stress rises at every step once the loops carry it."""
+    """Garter (k;p) cell, straight yarn, strain-yy to 20 %: the stress rises at every step once the loops carry it.
+
+    Slow (4 minutes on the loaded 2-core machine, 3.8 of them the rest state: the cell contracts by
+    43 % along Y as its natural curvature is taken away, in steps of at most R / 4).
+    """
     garter = knitcad.build("k;p", periodic=True).yarns
     res = stretch(garter, StretchOptions(load="strain-yy", strain=0.2, steps=20))
     assert res.completed and res.strain[-1] == pytest.approx(0.2)
