@@ -54,7 +54,9 @@ from .material import RodMaterial
 
 #: Steps from 0 to S when none is given.
 DEFAULT_STEPS = 50
-#: Steps of the straightening homotopy that finds the rest state of a naturally straight yarn.
+#: Steps of the straightening homotopy that finds the rest state of a naturally straight yarn. Its
+#: steps are not held to MAX_MOVE (the cell may move far from the built shape, 43 % along Y for
+#: garter): every Newton step is capped at R / 4 and the crossings are checked after each step.
 RELAX_STEPS = 10
 #: Halvings of a step allowed before the run stops.
 MAX_HALVINGS = 6
@@ -480,6 +482,9 @@ class _Path:
     step_prev: float = 0.0
     order: CrossingOrder | None = None
     snaps: list[float] = field(default_factory=list)
+    #: Halve a step that moves a control point more than MAX_MOVE R beyond the affine motion (the
+    #: continuation); the rest state's homotopy relies on the Newton step cap and the crossing check.
+    limit_move: bool = True
 
     def try_step(
         self, d: float, prescribe: Callable[[FloatArray], FloatArray], last: bool
@@ -509,7 +514,7 @@ class _Path:
             bad = flipped(self.order, order)
             if bad and _closest_on_the_way(self.prob, self.z, eq.z) < PASS_DISTANCE * self.radius:
                 return None, move, f"yarns would pass through one another: {bad[0]}"
-        if move > MAX_MOVE * self.radius and not last:
+        if self.limit_move and move > MAX_MOVE * self.radius and not last:
             return None, move, f"a control point moved {move / self.radius:.3g} R (> {MAX_MOVE:g} R)"
         self.order_next = order
         return eq, move, ""
@@ -562,7 +567,7 @@ def _march(
                     return False, f"stopped at {value:.6g}: {why} at the smallest step ({d:.3g})"
                 d /= 2.0
                 halvings += 1
-            snap = move > MAX_MOVE * path.radius
+            snap = path.limit_move and move > MAX_MOVE * path.radius
             if snap:
                 path.snaps.append(value + d)
             path.accept(eq, d)
@@ -622,7 +627,7 @@ def stretch(
     curv = reference(polys, "as-built", K, R)
     prob = _Problem(m, S, n_cols, material, curv, K, _free_indices(m, S, relax_case))
     if options.reference == "straight":
-        path = _Path(prob, tol, R, z)
+        path = _Path(prob, tol, R, z, limit_move=False)
         path.order = crossing_order(
             rod_cell(m, S, image_extent(z, m, S, 4 * R)), rod_cell(m, S, image_extent(z, m, S, 4 * R)).nodes(z)
         )

@@ -110,3 +110,17 @@ def test_garter_to_twenty_percent(jersey) -> None:
 def test_bad_options_name_what_is_wrong(kwargs, words) -> None:
     with pytest.raises(ParameterError, match=words):
         StretchOptions(**kwargs)
+
+
+def test_the_finer_polygon_lies_on_the_built_curve(jersey) -> None:
+    """--refine 2: every new control point is a point of the built curve; the curves differ by < 0.01 mm."""
+    from knitcad.geometry.spline import CatmullRom
+    from knitcad.rod.stretch import refine_polygons, refinement_deviation
+
+    coarse = list(jersey.polygons)
+    fine = refine_polygons(coarse, 2)
+    assert fine[0].shape == (2 * 16 + 3, 3)
+    on = CatmullRom(coarse[0]).evaluate(np.arange(32) / 2)
+    np.testing.assert_allclose(fine[0][1:33], on, atol=1e-12)
+    np.testing.assert_allclose(fine[0][33], fine[0][1] + [jersey.periods.x, 0, 0], atol=1e-12)
+    assert refinement_deviation(coarse, fine, 2) < 0.01
