@@ -29,7 +29,7 @@ def main() -> int:
     ap.add_argument("--pattern", default="k")
     ap.add_argument("--strain", type=float, default=0.5)
     ap.add_argument("--loads", nargs="+", default=["strain-xx", "strain-yy"])
-    ap.add_argument("--refine", nargs="+", type=int, default=[1])
+    ap.add_argument("--refine", nargs="+", type=int, default=[0], help="refinements (0: the default)")
     args = ap.parse_args()
     rows = []
     for refine in args.refine:
@@ -37,8 +37,9 @@ def main() -> int:
             with tempfile.TemporaryDirectory() as tmp:
                 out = Path(tmp) / "run"
                 cmd = [sys.executable, "-m", "knitcad", "stretch", args.pattern, "--periodic", "--load", load,
-                       "--strain", str(args.strain), "--refine", str(refine), "--no-preview", "--out", str(out),
-                       "--quiet"]  # fmt: skip
+                       "--strain", str(args.strain), "--no-preview", "--out", str(out), "--quiet"]  # fmt: skip
+                if refine:
+                    cmd[-1:-1] = ["--refine", str(refine)]
                 before = load_average()
                 t0 = time.perf_counter()
                 proc = subprocess.run(cmd, capture_output=True, text=True)

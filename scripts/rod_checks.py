@@ -1,8 +1,8 @@
 """Second checks of the rod model (issue 23): discretization, derivative of the energy, work balance.
 
-* discretization: the jersey 1 x 1 cell (straight yarn) to 20 % with 16 and 32 control points
-  per stitch (``refine`` 1 and 2; the finer polygon interpolates the built curve at the
-  half-parameters): the stress at 20 %;
+* discretization: the jersey 1 x 1 cell (straight yarn) to 20 % with ``--refine`` K and 2 K
+  (16 K and 32 K control points per stitch, each polygon interpolating the built curve): the
+  stress at 20 %;
 * derivative: the stress against the central difference of E* at three saved states;
 * work: the trapezoidal work of the stress against the energy change on every stretch between snaps.
 
@@ -27,14 +27,16 @@ def main() -> int:
     ap.add_argument("--loads", nargs="+", default=["strain-yy", "strain-xx"])
     ap.add_argument("--strain", type=float, default=0.2)
     ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--refine", type=int, default=2, help="the refinement checked against twice it (default 2)")
     args = ap.parse_args()
     fabric = knitcad.build("k", periodic=True).yarns
     fine = refine_polygons(fabric.polygons, 2)
     out: dict = {"refinement_deviation_mm": refinement_deviation(fabric.polygons, fine, 2), "loads": {}}
+    base = args.refine
     for load in args.loads:
         entry: dict = {}
         runs = {}
-        for refine in (1, 2):
+        for refine in (base, 2 * base):
             t0 = time.perf_counter()
             opts = StretchOptions(load=load, strain=args.strain, steps=args.steps, refine=refine,
                                   save_at=(0.05, 0.1, 0.15))  # fmt: skip
@@ -53,9 +55,9 @@ def main() -> int:
                 "snaps": list(res.snaps),
             }
             print(load, refine, entry[f"refine_{refine}"], flush=True)
-        a, b = entry["refine_1"]["stress_at_end_N_per_mm"], entry["refine_2"]["stress_at_end_N_per_mm"]
+        a, b = entry[f"refine_{base}"]["stress_at_end_N_per_mm"], entry[f"refine_{2 * base}"]["stress_at_end_N_per_mm"]
         entry["relative_change"] = abs(b - a) / abs(b)
-        res = runs[1]
+        res = runs[base]
         entry["derivative"] = []
         for state in res.states[:3]:
             c = derivative_check(fabric, res, state)

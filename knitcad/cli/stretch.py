@@ -85,9 +85,10 @@ def register(sub: Any, shared: SharedOptions) -> None:
     g.add_argument(
         "--refine",
         type=int,
-        default=1,
+        default=None,
         metavar="K",
-        help="K times the built 16 control points per stitch (the finer polygon interpolates the built curve)",
+        help="K times the built 16 control points per stitch (the finer polygon interpolates the built curve); "
+        "default 2 with --reference straight, 1 with as-built",
     )
     g.add_argument("--no-preview", action="store_true", help="write no preview images (they take a few seconds each)")
     g = s.add_argument_group("yarn material")
@@ -135,7 +136,7 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
         raise UsageError(f"--poisson-ratio must lie in (-1, 0.5), got {args.poisson_ratio:g}")
     if args.steps < 1:
         raise UsageError(f"--steps must be at least 1, got {args.steps}")
-    if args.refine < 1:
+    if args.refine is not None and args.refine < 1:
         raise UsageError(f"--refine must be at least 1, got {args.refine}")
     save_at = _save_at(args.save_at)
     for v in save_at:

@@ -189,7 +189,7 @@ def report_document(
             "contact": "1/2 sum over both yarns int (E*/4) (2R - g)^2 ds0 for g < 2R (Hertz for crossed cylinders), "
             "frictionless",
             "material": mat.as_dict(),
-            "control_points_per_stitch": 16 * o.refine,
+            "control_points_per_stitch": 16 * o.refinement,
             "contact_samples_per_segment": result.samples_per_segment,
             "unknowns": result.n_unknowns,
             "max_move_R": MAX_MOVE,

@@ -54,6 +54,10 @@ from .material import RodMaterial
 
 #: Steps from 0 to S when none is given.
 DEFAULT_STEPS = 50
+#: Refinement of the control polygon for a naturally straight yarn (32 control points a stitch):
+#: at the built 16 the jersey cell's rest state is 5 % wider and its stress at 20 % 28 % higher
+#: than at 32 (docs/mechanics.md, Discretization).
+DEFAULT_REFINE = 2
 #: Steps of the straightening homotopy that finds the rest state of a naturally straight yarn. Its
 #: steps are not held to MAX_MOVE (the cell may move far from the built shape, 43 % along Y for
 #: garter): every Newton step is capped at R / 4 and the crossings are checked after each step.
@@ -97,8 +101,10 @@ class StretchOptions:
         The yarn's material (MPa; as ``knitcad mesh``).
     save_at : tuple of float
         Strains whose states are kept besides the last.
-    refine : int
-        Control points per stitch over the built 16 (1 = the built polygon).
+    refine : int or None
+        Control points per stitch over the built 16 (1 = the built polygon); None (default):
+        :data:`DEFAULT_REFINE` for the straight reference (the convergence check needs it, see
+        docs/mechanics.md), 1 for ``as-built`` (the built polygon itself, as the FE mesh is).
     tolerance : ForceTolerance
         The equilibrium test.
     """
@@ -110,7 +116,7 @@ class StretchOptions:
     youngs_modulus: float = 1000.0
     poisson_ratio: float = 0.35
     save_at: tuple[float, ...] = ()
-    refine: int = 1
+    refine: int | None = None
     tolerance: ForceTolerance = field(default_factory=ForceTolerance)
 
     def __post_init__(self) -> None:
@@ -127,7 +133,7 @@ class StretchOptions:
             raise ParameterError(f"strain must be a positive number, got {s!r}")
         if not (isinstance(self.steps, int) and self.steps >= 1):
             raise ParameterError(f"steps must be a positive integer, got {self.steps!r}")
-        if not (isinstance(self.refine, int) and self.refine >= 1):
+        if self.refine is not None and not (isinstance(self.refine, int) and self.refine >= 1):
             raise ParameterError(f"refine must be a positive integer, got {self.refine!r}")
         for v in self.save_at:
             if not (math.isfinite(v) and 0 < v <= (s or 0.0)):
@@ -138,6 +144,13 @@ class StretchOptions:
     def case(self) -> LoadCase:
         """The load case."""
         return load_case(self.load)
+
+    @property
+    def refinement(self) -> int:
+        """The refinement used: ``refine``, or its default for the reference."""
+        if self.refine is not None:
+            return self.refine
+        return 1 if self.reference == "as-built" else DEFAULT_REFINE
 
 
 @dataclass(frozen=True)
@@ -605,8 +618,8 @@ def stretch(
     case = options.case
     R = fabric.params.yarn_radius
     material = RodMaterial(options.youngs_modulus, options.poisson_ratio, R)
-    per_stitch = NODES_PER_STITCH * options.refine
-    polys = refine_polygons(fabric.polygons, options.refine)
+    per_stitch = NODES_PER_STITCH * options.refinement
+    polys = refine_polygons(fabric.polygons, options.refinement)
     m, n_cols = len(polys), fabric.pattern.n_cols
     S = polys[0].shape[0] - 3
     K = samples_per_segment(polys, R)
@@ -814,7 +827,7 @@ def equilibrium_at(fabric: FabricCentrelines, result: StretchResult, start: RodS
     o = result.options
     case = o.case
     R = fabric.params.yarn_radius
-    polys = refine_polygons(fabric.polygons, o.refine)
+    polys = refine_polygons(fabric.polygons, o.refinement)
     m, S = len(polys), polys[0].shape[0] - 3
     ref = reference(polys, o.reference, result.samples_per_segment, R)
     prob = _Problem(

@@ -134,3 +134,13 @@ def test_sigterm_writes_nothing(tmp_path) -> None:
     code = proc.wait(timeout=120)
     assert code == 128 + signal.SIGTERM
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_the_size_estimate_covers_it(tmp_path, capsys, error_line) -> None:
+    """A 20 x 20 cell (400 stitches at the stretch's 60 s a stitch) is refused before any work, in one line."""
+    out = tmp_path / "never"
+    code, _, err = _run(["stretch", "jersey:20x20", "--periodic", "--load", "strain-xx", "--strain", "0.1",
+                         "--out", str(out)], capsys)  # fmt: skip
+    assert code == 2
+    assert "is estimated to take" in error_line(err) and "--force-size" in err
+    assert not out.exists()
