@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -30,6 +31,7 @@ def main() -> int:
     ap.add_argument("--strain", type=float, default=0.5)
     ap.add_argument("--loads", nargs="+", default=["strain-xx", "strain-yy"])
     ap.add_argument("--refine", nargs="+", type=int, default=[0], help="refinements (0: the default)")
+    ap.add_argument("--keep", type=Path, default=None, help="copy each run's curve.csv/png here as rod_<pattern>_<load>.*")
     args = ap.parse_args()
     rows = []
     for refine in args.refine:
@@ -46,6 +48,12 @@ def main() -> int:
                 wall = time.perf_counter() - t0
                 after = load_average()
                 rep = json.loads((out / "report.json").read_text()) if (out / "report.json").is_file() else {}
+                if args.keep is not None:
+                    args.keep.mkdir(parents=True, exist_ok=True)
+                    stem = f"rod_{'jersey' if args.pattern == 'k' else args.pattern}_{load}_{args.strain:g}"
+                    for name in ("curve.csv", "curve.png"):
+                        if (out / name).is_file():
+                            shutil.copy(out / name, args.keep / f"{stem}.{name.split('.')[1]}")
             row = {
                 "command": " ".join(["knitcad", *cmd[3:]]),
                 "exit_code": proc.returncode,

@@ -2,13 +2,9 @@
 
 The adapter between the rod model and the package's minimizer
 (:mod:`knitcad.solve.minimize`, the minimizer issue's second-order
-minimizer). What the rod model needs from it is listed in
-``NEEDS_FROM_MINIMIZER.md``: an objective with an exact sparse Hessian,
-fixed (prescribed) variables, and a stop on the largest force (N) below a
-tolerance set relative to the forces of the state. Until that minimizer's
-API is on this branch, :func:`minimize_free` runs scipy's exact trust-region
-Newton method (``trust-exact``) with the same stop; nothing here is a
-minimizer of its own.
+minimizer). It gets the energy with its exact sparse Hessian on the free unknowns
+(the prescribed lattice component and the gauge sliced out), a stationarity
+test on the largest force in N, and a cap on the step of any unknown.
 
 The equilibrium test (:class:`ForceTolerance`): the largest generalized
 force on a free unknown, max |dE/dz_i| (N), at most ``relative`` times the
@@ -97,6 +93,12 @@ def minimize_free(
 ) -> Equilibrium:
     """Minimize E over ``z[free]`` from ``z0`` (the other entries prescribed) until the forces balance.
 
+    Runs the package's trust-region Newton method (:func:`knitcad.solve.minimize.minimize`) on
+    the free unknowns, the fixed ones sliced out of the gradient and the sparse Hessian, to the
+    stationarity ``max |dE/dz_i| <= ForceTolerance.limit(typical)`` (N). The typical force is
+    the state's own, so the limit is set from the start and checked again at the end (and the
+    run continued with the end's limit when that is stricter).
+
     Parameters
     ----------
     energy : RodEnergy
@@ -108,16 +110,17 @@ def minimize_free(
     tol : ForceTolerance
         The equilibrium test.
     trust_radius : float
-        Largest Newton step (2-norm of the change of the free unknowns, mm): no control point
-        moves farther in one iteration, so a yarn cannot jump through another between two
-        evaluations (it would have to cross the contact energy's barrier, which no descent does).
+        Largest change of any free unknown in one Newton step (mm; the minimizer's
+        ``max_step``): no control point moves farther in one iteration, so a yarn cannot jump
+        through another between two evaluations (it would have to cross the contact energy's
+        barrier, which no descent does).
 
     Returns
     -------
     Equilibrium
         The state reached and whether it passes ``tol``.
     """
-    from scipy.optimize import minimize
+    from ..solve.minimize import NewtonOptions, Stationarity, minimize
 
     z = np.array(z0, dtype=float)
     memo: dict[str, Any] = {}
@@ -131,74 +134,45 @@ def minimize_free(
         ev: Evaluation = memo["ev"]
         return ev
 
-    def fun(y: FloatArray) -> float:
-        return at(y).energy
+    def fun(y: FloatArray) -> tuple[float, FloatArray]:
+        ev = at(y)
+        return ev.energy, ev.gradient[free]
 
-    def jac(y: FloatArray) -> FloatArray:
-        return at(y).gradient[free]
-
-    def hess(y: FloatArray) -> FloatArray:
+    def hess(y: FloatArray) -> Any:
         H = at(y).hessian
         assert H is not None
-        return np.asarray(H[free][:, free].toarray())
+        return H[free][:, free]
 
-    def callback(intermediate_result: Any) -> None:
-        r, _, lim = _check(at(intermediate_result.x), free, tol)
-        if r <= lim:
-            raise StopIteration
-
-    ev = at(z[free])
+    options = NewtonOptions(max_step=trust_radius, max_iterations=tol.max_iterations)
+    y = z[free].copy()
+    ev = at(y)
     r, typ, lim = _check(ev, free, tol)
-    if r <= lim:
-        return Equilibrium(z, ev, r, typ, lim, 0, True, "already in equilibrium")
-    res = minimize(
-        fun,
-        z[free],
-        jac=jac,
-        hess=hess,
-        method="trust-exact",
-        callback=callback,
-        options={
-            "gtol": 1e-300,
-            "maxiter": tol.max_iterations,
-            "initial_trust_radius": 0.5 * trust_radius,
-            "max_trust_radius": trust_radius,
-        },
-    )
-    z[free] = res.x
-    ev = at(res.x)
-    r, typ, lim = _check(ev, free, tol)
-    nit = int(res.nit)
-    message = str(res.message)
-    # A stationary point that is not a minimum (a symmetric state the iterates never left: the
-    # gradient along the symmetry-breaking direction is zero there): step down its most negative
-    # curvature and minimize again, so the path follows stable equilibria.
-    for _ in range(STABILITY_RETRIES):
+    nit = 0
+    message = "already in equilibrium"
+    for attempt in range(STABILITY_RETRIES + 3):
         if r > lim:
-            break
-        v = _unstable_direction(ev, free)
+            crit = Stationarity(tolerance=lim, meaning="max |dE/dz| over the free unknowns, N")
+            res = minimize(fun, y, hess, stationarity=crit, options=options)
+            y = res.x
+            nit += res.nit
+            message = res.message
+            ev = at(y)
+            r, typ, lim = _check(ev, free, tol)
+            if not res.converged:
+                break
+            if r > lim:
+                continue  # the state's typical force fell: hold it to its own, stricter limit
+        # A stationary point that is not a minimum (a symmetric state the iterates never left:
+        # the gradient along the symmetry-breaking direction is zero there): step down its most
+        # negative curvature and minimize again, so the path follows stable equilibria.
+        v = _unstable_direction(ev, free) if attempt < STABILITY_RETRIES else None
         if v is None:
             break
-        y = res.x + (STABILITY_KICK * trust_radius / float(np.abs(v).max())) * v
-        res = minimize(
-            fun,
-            y,
-            jac=jac,
-            hess=hess,
-            method="trust-exact",
-            callback=callback,
-            options={
-                "gtol": 1e-300,
-                "maxiter": tol.max_iterations,
-                "initial_trust_radius": 0.5 * trust_radius,
-                "max_trust_radius": trust_radius,
-            },
-        )
-        z[free] = res.x
-        ev = at(res.x)
+        y = y + (STABILITY_KICK * trust_radius / float(np.abs(v).max())) * v
+        ev = at(y)
         r, typ, lim = _check(ev, free, tol)
-        nit += int(res.nit)
-        message = f"{res.message} (after leaving an unstable equilibrium)"
+        message += " (after leaving an unstable equilibrium)"
+    z[free] = y
     return Equilibrium(z, ev, r, typ, lim, nit, r <= lim, message)
 
 

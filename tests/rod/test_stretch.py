@@ -51,8 +51,13 @@ def test_against_the_fe_at_half_a_percent(jersey) -> None:
 
 @pytest.fixture(scope="module")
 def jersey_yy(jersey):
-    """Jersey 1 x 1, naturally straight yarn, strain-yy to 15 % with states at 5 and 10 %."""
-    return stretch(jersey, StretchOptions(load="strain-yy", strain=0.15, steps=15, save_at=(0.05, 0.1)))
+    """Jersey 1 x 1, naturally straight yarn, strain-yy to 15 % with states at 5 and 10 %.
+
+    At the built 16 control points a stitch (refine 1): the identities checked hold at any
+    discretization, and this one is twice as fast as the default.
+    """
+    opts = StretchOptions(load="strain-yy", strain=0.15, steps=15, save_at=(0.05, 0.1), refine=1)
+    return stretch(jersey, opts)
 
 
 def test_stress_is_the_energys_derivative(jersey, jersey_yy) -> None:
@@ -82,11 +87,11 @@ def test_every_state_is_an_equilibrium(jersey_yy) -> None:
 def test_garter_to_twenty_percent(jersey) -> None:
     """Garter (k;p) cell, straight yarn, strain-yy to 20 %: the stress rises at every step once the loops carry it.
 
-    Slow (4 minutes on the loaded 2-core machine, 3.8 of them the rest state: the cell contracts by
-    43 % along Y as its natural curvature is taken away, in steps of at most R / 4).
+    At the built 16 control points a stitch (refine 1; the default 32 doubles the time). Slow: the
+    rest state contracts the cell by about 40 % along Y as its natural curvature is taken away.
     """
     garter = knitcad.build("k;p", periodic=True).yarns
-    res = stretch(garter, StretchOptions(load="strain-yy", strain=0.2, steps=20))
+    res = stretch(garter, StretchOptions(load="strain-yy", strain=0.2, steps=20, refine=1))
     assert res.completed and res.strain[-1] == pytest.approx(0.2)
     s = res.stress
     start = int(np.argmax(s > 1e-3))
