@@ -31,7 +31,9 @@ def main() -> int:
     ap.add_argument("--strain", type=float, default=0.5)
     ap.add_argument("--loads", nargs="+", default=["strain-xx", "strain-yy"])
     ap.add_argument("--refine", nargs="+", type=int, default=[0], help="refinements (0: the default)")
-    ap.add_argument("--keep", type=Path, default=None, help="copy each run's curve.csv/png here as rod_<pattern>_<load>.*")
+    ap.add_argument(
+        "--keep", type=Path, default=None, help="copy each run's curve.csv/png here as rod_<pattern>_<load>.*"
+    )
     args = ap.parse_args()
     rows = []
     for refine in args.refine:
