@@ -120,6 +120,8 @@ def minimize_free(
     Equilibrium
         The state reached and whether it passes ``tol``.
     """
+    from threadpoolctl import threadpool_limits
+
     from ..solve.minimize import NewtonOptions, Stationarity, minimize
 
     z = np.array(z0, dtype=float)
@@ -152,7 +154,11 @@ def minimize_free(
     for attempt in range(STABILITY_RETRIES + 3):
         if r > lim:
             crit = Stationarity(tolerance=lim, meaning="max |dE/dz| over the free unknowns, N")
-            res = minimize(fun, y, hess, stationarity=crit, options=options)
+            # One BLAS thread: the dense Cholesky of a cell's few hundred unknowns gains nothing from
+            # more, and with several the rounding (so the branch taken where the path bifurcates, as
+            # the garter cell's rest state does) changed from run to run.
+            with threadpool_limits(limits=1, user_api="blas"):
+                res = minimize(fun, y, hess, stationarity=crit, options=options)
             y = res.x
             nit += res.nit
             message = res.message
@@ -189,8 +195,11 @@ def _unstable_direction(ev: Evaluation, free: IntArray) -> FloatArray | None:
     H = ev.hessian
     if H is None or free.size > 4000:
         return None
+    from threadpoolctl import threadpool_limits
+
     Hf = np.asarray(H[free][:, free].toarray())
-    w, V = np.linalg.eigh(0.5 * (Hf + Hf.T))
+    with threadpool_limits(limits=1, user_api="blas"):
+        w, V = np.linalg.eigh(0.5 * (Hf + Hf.T))
     if w[0] >= -STABILITY_THRESHOLD * float(np.abs(np.diag(Hf)).max()):
         return None
     return np.asarray(V[:, 0])

@@ -35,7 +35,7 @@ def test_against_the_fe_at_half_a_percent(jersey) -> None:
     models), so the stress at 0.5 % is the initial tangent times 0.5 %: within 15 %, the issue's
     target for the tangent (measured +10 %: the rod's section is rigid in its plane, and the FE's
     C3D20R sweep is 0.3 % soft in bending). Along Y both carry nothing until the loops meet: the
-    strain where the stress starts to rise within 30 % (measured 0.38 % against 0.42 %; the FE's
+    strain where the stress starts to rise within 30 % (measured 0.37 % against 0.42 %; the FE's
     quadratic faces sit 0.0047-0.0050 mm apart at the contacts, not 0.0050).
     """
     xx = stretch(jersey, StretchOptions(load="strain-xx", strain=0.005, steps=10, reference="as-built"))
