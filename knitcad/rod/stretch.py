@@ -569,7 +569,9 @@ def _march(
     smallest = nominal / 2**MAX_HALVINGS
     for target in targets:
         while value < target - 1e-12 * max(1.0, target):
+            # A step cut short by the target (to land on it) does not shrink the next one.
             d = min(d_try, target - value)
+            cut = d < d_try
             halvings = 0
             while True:
                 at_min = d <= smallest * (1 + 1e-9)
@@ -588,7 +590,7 @@ def _march(
                 path.z_prev = None  # no secant through a jump
             value += d
             on_state(eq, value, move, halvings, snap)
-            d_try = min(2.0 * d, nominal)
+            d_try = min(2.0 * d, nominal) if halvings or not cut else d_try
     return True, "reached"
 
 

@@ -85,18 +85,24 @@ def test_every_state_is_an_equilibrium(jersey_yy) -> None:
 
 @pytest.mark.slow
 def test_garter_to_twenty_percent(jersey) -> None:
-    """Garter (k;p) cell, straight yarn, strain-yy to 20 %: the stress rises at every step once the loops carry it.
+    """Garter (k;p) cell, straight yarn, strain-yy to 20 %: a rising stress.
 
-    At the built 16 control points a stitch (refine 1; the default 32 doubles the time). Slow: the
-    rest state contracts the cell by about 40 % along Y as its natural curvature is taken away.
+    It rises at every step but where the cell skews (its free shear strain jumps by more than
+    0.005 in one step: measured once, at 10.9 %, -0.0016 to -0.0095), and there it falls by
+    less than 2 % before rising again. At the built 16 control points a stitch (refine 1; the
+    default 32 doubles the time). Slow: the rest state folds the cell by about half along Y.
     """
     garter = knitcad.build("k;p", periodic=True).yarns
     res = stretch(garter, StretchOptions(load="strain-yy", strain=0.2, steps=20, refine=1))
     assert res.completed and res.strain[-1] == pytest.approx(0.2)
-    s = res.stress
-    start = int(np.argmax(s > 1e-3))
-    assert np.all(np.diff(s[start:]) > 0)
-    assert s[-1] > 0.01
+    s, xy = res.stress, res.free_strain("xy")
+    assert res.rest.lattice[3] < 0.8 * garter.periods.y  # folded at rest
+    falls = np.flatnonzero(np.diff(s) <= 0)
+    for i in falls:
+        assert abs(xy[i + 1] - xy[i]) > 0.005, (res.strain[i + 1], s[i], s[i + 1])
+        assert s[i] - s[i + 1] < 0.02 * s[i]
+    assert len(falls) <= 2
+    assert s[-1] > 2.0 * s[int(np.searchsorted(res.strain, 0.1))] > 0.0
 
 
 @pytest.mark.parametrize(
