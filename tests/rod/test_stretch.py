@@ -136,3 +136,13 @@ def test_the_finer_polygon_lies_on_the_built_curve(jersey) -> None:
     np.testing.assert_allclose(fine[0][33], fine[0][1] + [jersey.periods.x, 0, 0], atol=1e-12)
     # At matching parameters (the two parametrizations differ slightly): 0.035 mm, 0.05 R.
     assert refinement_deviation(coarse, fine, 2) < 0.05
+
+
+def test_shear_holds_the_normal_stretches(jersey) -> None:
+    """strain-xy: L2x driven, L1x and L2y held at their rest values; no free strain; a positive, rising N_xy."""
+    res = stretch(jersey, StretchOptions(load="strain-xy", strain=0.004, steps=2, reference="as-built"))
+    last = res.states[-1].lattice
+    assert last[0] == pytest.approx(21.2, rel=1e-12) and last[3] == pytest.approx(12.8, rel=1e-12)
+    assert last[2] == pytest.approx(0.004 * 12.8, rel=1e-12)
+    assert res.records[-1].free_strains == {}
+    assert 0 < res.stress[1] < res.stress[2]
