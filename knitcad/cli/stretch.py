@@ -88,7 +88,7 @@ def register(sub: Any, shared: SharedOptions) -> None:
         default=None,
         metavar="K",
         help="K times the built 16 control points per stitch (the finer polygon interpolates the built curve); "
-        "default 2 with --reference straight, 1 with as-built",
+        "default 4 (64 a stitch) with --reference straight, 1 (the built polygon) with as-built",
     )
     g.add_argument("--no-preview", action="store_true", help="write no preview images (they take a few seconds each)")
     g = s.add_argument_group("yarn material")

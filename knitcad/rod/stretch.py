@@ -54,10 +54,10 @@ from .material import RodMaterial
 
 #: Steps from 0 to S when none is given.
 DEFAULT_STEPS = 50
-#: Refinement of the control polygon for a naturally straight yarn (32 control points a stitch):
-#: at the built 16 the jersey cell's rest state is 5 % wider and its stress at 20 % 28 % higher
-#: than at 32 (docs/mechanics.md, Discretization).
-DEFAULT_REFINE = 2
+#: Refinement of the control polygon for a naturally straight yarn: 64 control points a stitch.
+#: Jersey 1 x 1, strain-yy, N at 20 % (docs/mechanics.md, Discretization): 16 -> 32 a stitch
+#: changes it by 28 %, 32 -> 64 by 4.4 %, 64 -> 128 by 1.1 % (the target: < 2 %).
+DEFAULT_REFINE = 4
 #: Steps of the straightening homotopy that finds the rest state of a naturally straight yarn. Its
 #: steps are not held to MAX_MOVE (the cell may move far from the built shape, 43 % along Y for
 #: garter): every Newton step is capped at R / 4 and the crossings are checked after each step.
