@@ -19,7 +19,7 @@ import numpy as np
 
 from .._deprecation import deprecated_alias
 from .._types import Progress
-from ..errors import UsageError
+from ..errors import ParameterError, UsageError
 from ..geometry.centreline import YarnPath
 from ..geometry.periodic import PeriodicBox
 from ..io.atomic import write_json
@@ -42,6 +42,7 @@ if TYPE_CHECKING:
     from ..cad.periodic import PeriodicCell, TiledCheck
     from ..fea.options import MeshOptions
     from ..fea.pipeline import MeshRun
+    from ..rod.stretch import StretchResult
 
 __all__ = ["FREE_EDGE", "PERIODIC", "FabricKind", "FabricModel"]
 
@@ -388,6 +389,24 @@ class FabricModel:
             self.timings["mesh_total"] = time.perf_counter() - t0
         record(run)
         return run
+
+    def stretch(self, load: str, strain: float | None = None, **options: Any) -> StretchResult:
+        """Stretch the periodic cell with the rod model (:func:`knitcad.rod.stretch.stretch`).
+
+        ``options`` are the other fields of :class:`~knitcad.rod.stretch.StretchOptions`
+        (``steps``, ``reference``, ``youngs_modulus``, ``poisson_ratio``, ``save_at``, ``refine``).
+        Returns the curve, the saved states and the rest lattice; raises
+        :class:`~knitcad.rod.stretch.StretchStopped` (its ``result`` the curve so far) if the run stops early.
+        """
+        from ..rod.stretch import StretchOptions
+        from ..rod.stretch import stretch as rod_stretch
+
+        if not self.periodic:
+            raise ParameterError("stretch needs a periodic cell: build it with periodic=True")
+        t0 = time.perf_counter()
+        result = rod_stretch(self.yarns, StretchOptions(load=load, strain=strain, **options), progress=self.progress)
+        self.timings["stretch"] = time.perf_counter() - t0
+        return result
 
     # -- report -------------------------------------------------------------
     def report(self, sections: dict[str, Any] | None = None) -> dict[str, Any]:

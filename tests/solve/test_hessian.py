@@ -28,7 +28,7 @@ import pytest
 import scipy.sparse as sp
 
 import knitcad
-from knitcad.knit.assembly import assemble, initial_cells
+from knitcad.knit.assembly import assemble, initial_unit_cells
 from knitcad.knit.pattern import resolve_pattern
 from knitcad.knit.unit_cells import ALL_CONTEXTS, unit_cell_map
 from knitcad.params import FabricParams
@@ -127,7 +127,7 @@ def test_cell_hessian_at_the_optimum_with_contacts_on_their_window_edges(index):
 
 @pytest.mark.parametrize("term", list(TERMS))
 def test_fabric_hessians(term):
-    fabric = assemble(resolve_pattern("kp;pk"), initial_cells(PARAMS))
+    fabric = assemble(resolve_pattern("kp;pk"), initial_unit_cells(PARAMS))
     prob = fabric_problem(fabric)
     args = (prob.curveset, prob.contacts, R, D, C, TERMS[term])
     fun, hess = energy_function(*args), hessian_function(*args)
