@@ -144,9 +144,11 @@ class NewtonOptions:
         stationary).
     solver : str
         Linear solver of ``(H + mu Dm) p = -g``: ``"auto"`` (dense Cholesky
-        for n <= :data:`DENSE_LIMIT`, else sparse), ``"dense"``, ``"sparse"``
-        (SuperLU on the symmetric pattern, positive definiteness read from
-        its pivots).
+        for n <= :data:`DENSE_LIMIT`, else CHOLMOD when cvxopt is installed,
+        else SuperLU), ``"dense"``, ``"cholmod"`` (CHOLMOD's supernodal
+        Cholesky through cvxopt, its symbolic analysis reused while the
+        sparsity pattern stays), ``"sparse"`` (SuperLU on the symmetric
+        pattern, positive definiteness read from its pivots).
     globalization : str
         ``"trust-region"`` (the radius persists between iterations) or
         ``"line-search"`` (every iteration starts from ``max_step`` and
@@ -254,6 +256,65 @@ class MinimizeResult:
             "message": self.message,
             "seconds": self.seconds,
         }
+
+
+class _Cholmod:
+    """CHOLMOD's supernodal Cholesky (through cvxopt), its symbolic analysis kept while the pattern is.
+
+    Measured on the relaxation's Hessians (docs/minimizer.md): 5 to 6 times
+    faster than SuperLU's LU of the same matrix (jersey 16 x 16, n = 10,768:
+    49 against 190 ms; 32 x 32: 225 against 1,209 ms), and a matrix that is
+    not positive definite is found at its first bad pivot (12 ms).
+    """
+
+    def __init__(self) -> None:
+        from cvxopt import cholmod
+
+        self._cholmod = cholmod
+        self._pattern: tuple[FloatArray, FloatArray] | None = None
+        self._symbolic: Any = None
+
+    def factor(self, a: Any, shift: FloatArray | None) -> Callable[[FloatArray], FloatArray] | None:
+        """Factor ``a`` (+ diag(shift)); return its solve, or None where it is not positive definite."""
+        from cvxopt import matrix, spmatrix
+
+        csr = sp.csr_matrix(a)
+        n = csr.shape[0]
+        if shift is not None:
+            csr = (csr + sp.diags(shift)).tocsr()
+        csr.sum_duplicates()
+        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(csr.indptr))
+        cols = csr.indices.astype(np.int64)
+        lower = cols <= rows
+        rows, cols = rows[lower], cols[lower]
+        s = spmatrix(matrix(csr.data[lower]), matrix(rows), matrix(cols), (n, n))
+        if (
+            self._pattern is None
+            or self._pattern[0].size != rows.size
+            or not (np.array_equal(self._pattern[0], rows) and np.array_equal(self._pattern[1], cols))
+        ):
+            self._symbolic = self._cholmod.symbolic(s)
+            self._pattern = (rows, cols)
+        try:
+            self._cholmod.numeric(s, self._symbolic)
+        except ArithmeticError:  # a pivot <= 0: not positive definite
+            return None
+        symbolic, cholmod = self._symbolic, self._cholmod
+
+        def solve(b: FloatArray) -> FloatArray:
+            x = matrix(np.asarray(b, dtype=float).copy())
+            cholmod.solve(symbolic, x)
+            return np.asarray(x).reshape(-1)
+
+        return solve
+
+
+def _cholmod_available() -> bool:
+    try:
+        import cvxopt.cholmod  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 class _Factor:
@@ -373,7 +434,10 @@ def _newton(
     f = float(f)
     nfev, nhev, nit = 1, 0, 0
     n = x.size
-    solver = opts.solver if opts.solver != "auto" else ("dense" if n <= DENSE_LIMIT else "sparse")
+    solver = opts.solver
+    if solver == "auto":
+        solver = "dense" if n <= DENSE_LIMIT else ("cholmod" if _cholmod_available() else "sparse")
+    chol = _Cholmod() if solver == "cholmod" else None
     mu = float(opts.initial_damping)
     radius = math.inf if opts.max_step is None else float(opts.max_step)
     gnorm = crit.measure(g)
@@ -418,10 +482,13 @@ def _newton(
         p = None
         while mu <= opts.max_damping:
             t1 = time.perf_counter()
-            factor = _Factor(_shifted(h, mu * dm) if mu > 0.0 else h, solver)
+            if chol is not None:
+                solve = chol.factor(h, mu * dm if mu > 0.0 else None)
+            else:
+                solve = _Factor(_shifted(h, mu * dm) if mu > 0.0 else h, solver).solve
             factorizations += 1
-            if factor.solve is not None:
-                p = -np.asarray(factor.solve(g)).reshape(-1)
+            if solve is not None:
+                p = -np.asarray(solve(g)).reshape(-1)
                 t_fact += time.perf_counter() - t1
                 break
             t_fact += time.perf_counter() - t1

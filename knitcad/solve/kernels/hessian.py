@@ -779,6 +779,35 @@ def to_dense(band, cross_i, cross_j, cross_v):
 
 
 @njit(cache=True)
+def merge_blocks(cross_i, cross_j, cross_v, n_nodes):
+    """The far blocks with each node pair once: (i, j) sorted, duplicates summed.
+
+    Many sample pairs and contacts add to the same two nodes' block (jersey
+    16 x 16: 84,480 blocks); merged here, the variables' CSR is assembled from
+    a fraction of the entries.
+    """
+    m = cross_i.size
+    key = cross_i * n_nodes + cross_j
+    order = np.argsort(key, kind="mergesort")
+    out_i = np.empty(m, dtype=np.int64)
+    out_j = np.empty(m, dtype=np.int64)
+    out_v = np.zeros((m, 3, 3))
+    u = -1
+    last = -1
+    for t in range(m):
+        e = order[t]
+        if key[e] != last:
+            u += 1
+            last = key[e]
+            out_i[u] = cross_i[e]
+            out_j[u] = cross_j[e]
+        for p in range(3):
+            for q in range(3):
+                out_v[u, p, q] += cross_v[e, p, q]
+    return out_i[: u + 1], out_j[: u + 1], out_v[: u + 1]
+
+
+@njit(cache=True)
 def to_variable_csr(band, cross_i, cross_j, cross_v, var, fac, n):
     """The Hessian over the free variables, CSR, where each node coordinate is at most one variable.
 
@@ -788,6 +817,7 @@ def to_variable_csr(band, cross_i, cross_j, cross_v, var, fac, n):
     ``indices`` and ``data``, duplicates summed, columns sorted in each row.
     """
     N, K = band.shape[0], band.shape[1]
+    cross_i, cross_j, cross_v = merge_blocks(cross_i, cross_j, cross_v, N)
     cap = 2 * 9 * (N * K + cross_i.size)
     rows = np.empty(cap, dtype=np.int64)
     cols = np.empty(cap, dtype=np.int64)
