@@ -53,7 +53,11 @@ class StageCost:
 #: dearer of the two; memory is what the stage holds per stitch on top of
 #: :data:`FIXED`). Workers divide the CAD stages' time when they start.
 COSTS: dict[Stage, StageCost] = {
-    Stage.RELAX: StageCost(0.05, 0.5),
+    # relaxation to stationarity (trust-region Newton, docs/minimizer.md), from
+    # ``scripts/bench_relax.py`` at load 8: paper 4 x 4 2.2 s a stitch (a small fabric's
+    # path is as long as a large one's), jersey 16 x 16 0.76 s, random 32 x 32 1.26 s;
+    # about half that on a quiet machine. Memory: the factor (jersey 16 x 16: 299 MB peak).
+    Stage.RELAX: StageCost(0.6, 1.0),
     Stage.CENTRELINE_CHECKS: StageCost(0.004, 0.05),
     Stage.SOLIDS: StageCost(0.012, 0.75),
     Stage.INTERFERENCE: StageCost(0.003, 0.75),
@@ -76,10 +80,11 @@ COSTS: dict[Stage, StageCost] = {
 #: --paper-runs 0 --workers 1`` (docs/data/bench_periodic.json) and ``knitcad build seed:2x2|paper|jersey:8x8
 #: --periodic --workers 1``, the dearest at 16 stitches and more: solids 0.16-0.27 s a stitch,
 #: interference 0.22-0.31 s, preview 0.02-0.08 s at 64 stitches and more (a small cell's preview is
-#: mostly fixed cost), relaxation 0.12 s (random 16 x 16; 0.05 s or less for jersey, seed and paper);
+#: mostly fixed cost);
 #: peak memory 774 MB at 8 x 8 (4.3 MB a stitch over FIXED), 989 MB at 16 x 16.
 PERIODIC_COSTS: dict[Stage, StageCost] = {
-    Stage.RELAX: StageCost(0.12, 0.5),
+    # relaxation to stationarity: the paper's 4 x 4 cell 6.9 s (0.43 s a stitch of the repeat).
+    Stage.RELAX: StageCost(0.6, 1.0),
     Stage.SOLIDS: StageCost(0.27, 4.0),
     Stage.INTERFERENCE: StageCost(0.31, 4.0),
     Stage.PREVIEW: StageCost(0.08, 1.0),

@@ -214,7 +214,7 @@ def test_too_large_a_pattern_is_refused_before_any_work(tmp_path, capsys, error_
 
 
 def test_a_periodic_cell_is_sized_by_its_dearer_stages(tmp_path, capsys, error_line) -> None:
-    """A 100 x 100 repeat: about 14 min as a free fabric, about 2.2 h and 40 GB as a cell (pieces, tiled check)."""
+    """A 100 x 100 repeat: about 1.7 h as a free fabric (most of it relaxing to stationarity), about 3.5 h as a cell (pieces, tiled check)."""
     from knitcad.sizing import MAX_SECONDS, Stage, estimate
 
     stages = (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.PREVIEW, Stage.SOLIDS, Stage.INTERFERENCE, Stage.STEP)
