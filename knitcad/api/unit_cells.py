@@ -7,7 +7,7 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
-from ..io.cache import load_unit_cells, store_unit_cells
+from ..io.cache import load_unit_cells, write_unit_cells
 from ..knit.assembly import UnitCellSet
 from ..params import DEFAULT_TOLERANCES, FabricParams, Tolerances
 from ..solve.energy import DEFAULT_WEIGHTS, EnergyWeights
@@ -86,7 +86,7 @@ def load_or_optimize_unit_cells(
     cell_nodes = tuple(r.nodes for r in results)
     cell_summaries = [r.summary() for r in results]
     if use_cache:
-        store_unit_cells(params, weights, cell_nodes, cell_summaries)
+        write_unit_cells(params, weights, cell_nodes, cell_summaries)
     return UnitCellLibrary(
         UnitCellSet(params, cell_nodes, optimized=True), tuple(cell_summaries), False, time.perf_counter() - t0
     )

@@ -95,7 +95,7 @@ def load_unit_cells(
         return None
 
 
-def store_unit_cells(
+def write_unit_cells(
     params: FabricParams, weights: EnergyWeights, cells: tuple[UnitCellNodes, ...], summaries: list[dict]
 ) -> Path | None:
     """Write an entry atomically; a cache that cannot be written is skipped."""

@@ -88,9 +88,9 @@ def build_report(
     pattern: Pattern,
     params: FabricParams,
     centrelines: Sequence[YarnPath],
-    geometry: CentrelineReport,
-    cells_from_cache: bool,
-    cell_summaries: Sequence[Mapping[str, Any]],
+    measurements: CentrelineReport,
+    unit_cells_from_cache: bool,
+    unit_cell_summaries: Sequence[Mapping[str, Any]],
     relaxation: RelaxResult | None,
     timings: Mapping[str, float],
     solid_volumes: Sequence[float] | None = None,
@@ -106,12 +106,12 @@ def build_report(
         Its parameters.
     centrelines : sequence of YarnPath
         The final centrelines, one per course.
-    geometry : CentrelineReport
+    measurements : CentrelineReport
         The centreline measurements.
-    cells_from_cache : bool
+    unit_cells_from_cache : bool
         Whether the unit cells came from the cache.
-    cell_summaries : sequence of dict
-        One summary per cell (:meth:`knitcad.solve.unit_cells.UnitCellResult.summary`).
+    unit_cell_summaries : sequence of dict
+        One summary per unit cell (:meth:`knitcad.solve.unit_cells.UnitCellResult.summary`).
     relaxation : RelaxResult or None
         The relaxation run, if any.
     timings : mapping
@@ -144,7 +144,7 @@ def build_report(
             }
         )
     l_mean = float(np.mean(loops))
-    g = geometry
+    g = measurements
     rep: dict[str, Any] = {
         **_header(pattern.to_string(), pattern.n_cols, pattern.n_rows, params.as_dict()),
         "courses": courses,
@@ -168,7 +168,7 @@ def build_report(
                 "Kc_over_Kw": params.wale_spacing / params.course_spacing,
             },
         },
-        "cells": {"from_cache": cells_from_cache, "summaries": list(cell_summaries)},
+        "cells": {"from_cache": unit_cells_from_cache, "summaries": list(unit_cell_summaries)},
         "relaxation": None
         if relaxation is None
         else {
@@ -182,7 +182,7 @@ def build_report(
             "energy_after": relaxation.energy.total,
             "minimization": _minimization(relaxation.minimization.summary()),
         },
-        "minimizations": minimization_records(cell_summaries, relaxation),
+        "minimizations": minimization_records(unit_cell_summaries, relaxation),
         "timings_seconds": dict(timings),
     }
     warnings = minimization_warnings(rep["minimizations"])
@@ -198,7 +198,7 @@ def _minimization(summary: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def minimization_records(
-    cell_summaries: Sequence[Mapping[str, Any]], relaxation: RelaxResult | None
+    unit_cell_summaries: Sequence[Mapping[str, Any]], relaxation: RelaxResult | None
 ) -> list[dict[str, Any]]:
     """Return one record per minimization of the build: the eight cells (when their summaries hold one), then the relaxation.
 
@@ -208,7 +208,7 @@ def minimization_records(
     ``converged``, ``message``.
     """
     out = []
-    for s in cell_summaries:
+    for s in unit_cell_summaries:
         m = s.get("minimization")
         if isinstance(m, Mapping):
             out.append({"stage": f"cell {s.get('context')}", **_minimization(m)})

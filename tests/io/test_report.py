@@ -64,8 +64,8 @@ def test_munden_and_peirce_against_hand_numbers() -> None:
     course = YarnPath("course_00", 0, pts, np.array([0, 3, 6]))
     params = FabricParams()  # W 21.2, C 12.8, d 1.5
     geometry = CentrelineReport((), float("inf"), "", float("inf"), -1, 0.0, 0.0, 0.005, 0.75, True, ())
-    rep = build_report(pattern=parse_pattern("kk"), params=params, centrelines=[course], geometry=geometry,
-                       cells_from_cache=True, cell_summaries=[], relaxation=None, timings={})  # fmt: skip
+    rep = build_report(pattern=parse_pattern("kk"), params=params, centrelines=[course], measurements=geometry,
+                       unit_cells_from_cache=True, unit_cell_summaries=[], relaxation=None, timings={})  # fmt: skip
     ll = rep["loop_length"]
     assert rep["courses"][0]["loop_length_per_stitch"] == pytest.approx([30.0, 30.0], abs=1e-12)
     assert ll["model_mean_per_stitch"] == pytest.approx(30.0, abs=1e-12)
