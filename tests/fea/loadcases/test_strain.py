@@ -25,7 +25,12 @@ R = FabricParams().yarn_radius
 FAST = (0.5, 1.0, 1e-8, 0.5)
 
 
-BALANCE = 1e-4
+#: The grips' imbalance accepted, relative to the largest grip force. In equilibrium it is
+#: CalculiX's Newton residual, accepted up to 5e-3 of the mean force (its *CONTROLS default);
+#: a constraint tied to the wrong node leaves a force of the stress's own order (about 1).
+#: Measured: 7e-9 and 2.4e-6 (two machines, the cell relaxed by L-BFGS-B), 1.8e-4 at the first
+#: increment of jersey 1 x 1 relaxed to its minimum (a contact closing within the increment).
+BALANCE = 1e-3
 
 
 @pytest.mark.parametrize(
