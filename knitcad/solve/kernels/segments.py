@@ -138,6 +138,24 @@ def box_pairs(lo, hi, margin):
 
 
 @njit(cache=True)
+def strip_index(y, y0, h, top):
+    """Return the strip ``(y - y0) // h`` of coordinate y, clamped to 0 .. ``top``.
+
+    An index computed from a float: ``int()`` of NaN, an infinity or a
+    quotient beyond the int64 range is undefined (it gave -2**63, and the
+    count below was written before its array: a line-search trial point of
+    non-finite nodes corrupted the heap). Clamped, every box lands in a strip
+    that exists; a pair of boxes both beyond ``top`` shares the last strip.
+    """
+    s = (y - y0) // h
+    if not s > 0.0:  # negative, or NaN
+        return 0
+    if s >= top:
+        return top
+    return int(s)
+
+
+@njit(cache=True)
 def sampled_pairs(lo, hi, margin, pts):
     """Return the pairs (a < b) of segments two of whose samples lie within ``margin``: (m, 2) int.
 
@@ -171,8 +189,8 @@ def sampled_pairs(lo, hi, margin, pts):
     last = np.empty(S, dtype=np.int64)
     n_strips = 0
     for i in range(S):
-        first[i] = int((lo[i, 1] - y0) // h)
-        last[i] = int((hi[i, 1] + margin - y0) // h)
+        first[i] = strip_index(lo[i, 1], y0, h, S)
+        last[i] = strip_index(hi[i, 1] + margin, y0, h, S)
         n_strips = max(n_strips, last[i] + 1)
     # Members of each strip (CSR), each strip's members sorted by lower x.
     count = np.zeros(n_strips + 1, dtype=np.int64)
@@ -199,7 +217,7 @@ def sampled_pairs(lo, hi, margin, pts):
                     break
                 if lo[j, 1] > hi[i, 1] + margin or lo[i, 1] > hi[j, 1] + margin:
                     continue
-                if int((max(lo[i, 1], lo[j, 1]) - y0) // h) != t:
+                if strip_index(max(lo[i, 1], lo[j, 1]), y0, h, S) != t:
                     continue  # reported in its own strip
                 if lo[j, 2] > hi[i, 2] + margin or lo[i, 2] > hi[j, 2] + margin:
                     continue
