@@ -148,6 +148,7 @@ class FabricModel:
             The fabric is not periodic.
         """
         if self._cell is None:
+            load_cad_kernel(self.progress)
             from ..cad.periodic import periodic_cell as cut_periodic_cell
 
             box = self.box
@@ -162,6 +163,7 @@ class FabricModel:
 
         A periodic cell: one per piece of yarn in the cell box (:attr:`periodic_cell`).
         """
+        load_cad_kernel(self.progress)
         return self.kind.solids(self)
 
     def interference(
@@ -496,6 +498,23 @@ class FabricKind(Protocol):
 
     def report_sections(self, model: FabricModel) -> dict[str, Any]:
         """The kind's own sections of report.json."""
+
+
+def load_cad_kernel(progress: Progress | None) -> None:
+    """Import the CAD kernel (cadquery, OpenCascade) if it is not loaded yet, as a stage of its own.
+
+    It takes seconds; reporting it (``cad kernel``) tells the user what the
+    run is doing, and an interruption test a moment to aim at.
+    """
+    import sys
+
+    if "knitcad.cad" in sys.modules:
+        return
+    tick = progress or (lambda stage, done, total: None)
+    tick("cad kernel", 0, 1)
+    import knitcad.cad  # noqa: F401 - the import is the work
+
+    tick("cad kernel", 1, 1)
 
 
 class _FreeEdge:

@@ -12,19 +12,22 @@ May import: every other knitcad package. Commands::
 
 Errors are one line on stderr, ``knitcad: error: <message>``; the exit code is
 2 for usage errors (bad pattern, parameters, paths) and 1 for failed results
-(optimization, interference, CAD, meshing, solver). ``--debug`` shows the
-traceback instead. ``knitcad --help`` and ``--version`` import nothing heavy.
+(optimization, interference, CAD, meshing, solver), 128 + the signal for an
+interrupted run (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP). ``--debug`` prints the
+traceback before that line; the exit code stays the same. ``knitcad --help``
+and ``--version`` import nothing heavy.
 """
 
 from __future__ import annotations
 
 import sys
+import traceback
 from typing import TextIO
 
 from ..errors import KnitcadError
 from .common import error_line
 from .parser import make_parser
-from .signals import Interrupted, signals_as_interrupts
+from .signals import Interrupted, interruption_of, signals_as_interrupts
 
 __all__ = ["main"]
 
@@ -54,29 +57,42 @@ def main(argv: list[str] | None = None) -> int:
         with signals_as_interrupts():
             return int(args.func(args, out, err))
     except KnitcadError as exc:
-        if debug:
-            raise
+        _traceback(err, exc, debug)
         _error(err, "; ".join([str(exc).rstrip(":; "), *getattr(exc, "__notes__", [])]))
         return exc.exit_code
+    except KeyboardInterrupt as exc:
+        return _interrupted(err, exc, debug)
     except OSError as exc:
-        if debug:
-            raise
+        intr = interruption_of(exc)
+        if intr is not None:
+            return _interrupted(err, intr, debug)
+        _traceback(err, exc, debug)
         where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
         _error(err, f"cannot write output: {where}{exc.strerror or exc}")
         return 2
-    except KeyboardInterrupt as exc:
-        if debug:
-            raise
-        if isinstance(exc, Interrupted):
-            _error(err, f"interrupted ({exc}); nothing was written")
-            return exc.exit_code
-        _error(err, "interrupted; nothing was written")
-        return 130
     except Exception as exc:  # noqa: BLE001 - no traceback for users; --debug shows it
-        if debug:
-            raise
+        intr = interruption_of(exc)  # a signal handled inside C code comes back as its cause
+        if intr is not None:
+            return _interrupted(err, intr, debug)
+        _traceback(err, exc, debug)
         _error(err, f"internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)")
         return 1
+
+
+def _interrupted(err: TextIO, exc: KeyboardInterrupt, debug: bool) -> int:
+    """The line and exit code of an interrupted run (128 + the signal; 130 for Ctrl-C)."""
+    _traceback(err, exc, debug)
+    if isinstance(exc, Interrupted):
+        _error(err, f"interrupted ({exc}); nothing was written")
+        return exc.exit_code
+    _error(err, "interrupted; nothing was written")
+    return 130
+
+
+def _traceback(err: TextIO, exc: BaseException, debug: bool) -> None:
+    """With ``--debug``, the traceback before the one line (the exit code stays the same)."""
+    if debug:
+        traceback.print_exception(type(exc), exc, exc.__traceback__, file=err)
 
 
 def _error(err: TextIO, message: str) -> None:

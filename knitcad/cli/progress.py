@@ -9,6 +9,7 @@ from typing import TextIO
 #: API progress stage -> label shown to the user.
 STAGE_LABELS = {
     "cells": "cells",
+    "cad kernel": "CAD kernel",
     "relax": "relax",
     "certificate": "interference: centrelines",
     "booleans": "interference: booleans",

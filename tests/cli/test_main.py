@@ -9,7 +9,6 @@ import sys
 import pytest
 
 from knitcad.cli import main
-from knitcad.errors import PatternError
 
 
 @pytest.mark.parametrize(
@@ -46,11 +45,12 @@ def test_error_line_drops_a_prefix_the_message_carries():
     assert len(error_line("x" * 1000)) == 600
 
 
-def test_debug_reraises(tmp_path):
-    with pytest.raises(PatternError):
-        main(["build", "jersy", "--debug", "--out", str(tmp_path / "o")])
-    with pytest.raises(PatternError):
-        main(["--debug", "build", "jersy", "--out", str(tmp_path / "o")])
+def test_debug_prints_the_traceback_and_keeps_the_exit_code(tmp_path, capsys):
+    for argv in (["build", "jersy", "--debug"], ["--debug", "build", "jersy"]):
+        assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert "Traceback" in err and "PatternError" in err
+        assert err.rstrip().splitlines()[-1].startswith("knitcad: error: unknown preset")
     assert not (tmp_path / "o").exists()
 
 

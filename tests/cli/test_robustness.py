@@ -38,10 +38,27 @@ def _snapshot(path: Path) -> dict[str, bytes]:
 STAGE_LINES = {
     "cells": "cells ...",
     "relax": "relax ...",
+    "cad kernel": "CAD kernel ...",
     "solids": "solids 0/",
     "interference": "interference: centrelines ...",
     "export": "export 0/",
 }
+
+
+def _signal_at(stage: str, signum: int, out: Path, *extra: str) -> tuple[int, str]:
+    """Run a build, send ``signum`` as soon as it reports starting ``stage``; return (exit code, stderr after)."""
+    proc = _knitcad("build", PATTERN, "--out", str(out), "--workers", "1", *extra)
+    assert proc.stderr is not None
+    seen = []
+    for line in proc.stderr:
+        seen.append(line)
+        if line.startswith(STAGE_LINES[stage]):
+            proc.send_signal(signum)
+            break
+    else:
+        pytest.fail(f"stage {stage} never started: {''.join(seen)}")
+    rest = proc.stderr.read()
+    return proc.wait(timeout=300), rest
 
 
 @pytest.mark.slow
@@ -57,25 +74,41 @@ def test_sigterm_in_each_stage_leaves_nothing(stage, out_exists, tmp_path) -> No
         (out / "keep.txt").write_text("mine")
         (out / "report.json").write_text('{"old": true}')
     before = _snapshot(out) if out_exists else None
-    extra = ["--no-cache"] if stage == "cells" else []
-    proc = _knitcad("build", PATTERN, "--out", str(out), "--workers", "1", *extra)
-    assert proc.stderr is not None
-    seen = []
-    for line in proc.stderr:
-        seen.append(line)
-        if line.startswith(STAGE_LINES[stage]):
-            proc.send_signal(signal.SIGTERM)
-            break
-    else:
-        pytest.fail(f"stage {stage} never started: {''.join(seen)}")
-    rest = proc.stderr.read()
-    code = proc.wait(timeout=300)
+    code, rest = _signal_at(stage, signal.SIGTERM, out, *(["--no-cache"] if stage == "cells" else []))
     assert code == 128 + signal.SIGTERM, rest
     assert "interrupted" in rest and "Traceback" not in rest
     if out_exists:
         assert _snapshot(out) == before
     else:
         assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("stage", "signum", "debug"),
+    [
+        ("relax", signal.SIGINT, False),  # inside the relaxation's compiled calls
+        ("relax", signal.SIGTERM, True),
+        ("cad kernel", signal.SIGHUP, False),  # while OpenCascade is being imported
+        ("cad kernel", signal.SIGTERM, True),
+    ],
+    ids=["relax-SIGINT", "relax-SIGTERM-debug", "cad-import-SIGHUP", "cad-import-SIGTERM-debug"],
+)
+def test_a_signal_in_a_compiled_call_or_an_import_is_an_interruption(stage, signum, debug, tmp_path) -> None:
+    """128 + the signal, the one line, nothing written; ``--debug`` adds the traceback, not another exit code.
+
+    Before: ``internal error: SystemError: CPUDispatcher(<function energy>)
+    returned a result with an exception set`` (exit 1) in the relaxation,
+    ``internal error: ImportError: initialization failed`` during the CAD
+    kernel's import.
+    """
+    out = tmp_path / "out"
+    code, rest = _signal_at(stage, signum, out, *(["--debug"] if debug else []))
+    assert code == 128 + signum, rest
+    assert "SystemError" not in rest and "ImportError" not in rest and "internal error" not in rest
+    assert rest.rstrip().splitlines()[-1].startswith("knitcad: error: interrupted")
+    assert ("Traceback" in rest) == debug
+    assert not out.exists()
 
 
 def test_sighup_is_handled_like_sigterm(tmp_path) -> None:
