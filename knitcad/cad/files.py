@@ -27,6 +27,7 @@ gmsh import both.
 from __future__ import annotations
 
 import os
+import sys
 from collections import Counter
 from collections.abc import Callable, Sequence
 from enum import Enum
@@ -52,6 +53,7 @@ from OCP.XCAFApp import XCAFApp_Application
 from OCP.XCAFDoc import XCAFDoc_ColorType, XCAFDoc_DocumentTool, XCAFDoc_ShapeTool
 
 from ..errors import CadError
+from ..input_files import InputFileError, regular_file
 from ..io.atomic import atomic_write
 from ..io.palette import RGB, course_colours
 from . import _occ
@@ -247,11 +249,14 @@ def _label_name(label: TDF_Label) -> str:
     return ""
 
 
-def _check_readable(path: str | os.PathLike[str]) -> Path:
+def _check_readable(path: str | os.PathLike[str], what: str) -> Path:
+    """A regular, non-empty file (a FIFO, device or directory is refused by name before it is opened)."""
     p = Path(path)
-    if not p.is_file():
-        raise CadError(f"{p}: no such file")
-    if p.stat().st_size == 0:
+    try:
+        size = regular_file(p, what, sys.maxsize)
+    except InputFileError as exc:
+        raise CadError(str(exc)) from None
+    if size == 0:
         raise CadError(f"{p}: file is empty")
     return p
 
@@ -263,7 +268,7 @@ def read_step(path: str | os.PathLike[str]) -> list[tuple[str, TopoDS_Shape]]:
     flattened to their leaf parts. Raises :class:`CadError` if the file is
     missing, not STEP, or holds no shapes.
     """
-    p = _check_readable(path)
+    p = _check_readable(path, "STEP file")
     with open(p, "rb") as fh:
         head = fh.read(64)
     if not head.lstrip().startswith(b"ISO-10303-21"):
@@ -277,7 +282,7 @@ def read_step(path: str | os.PathLike[str]) -> list[tuple[str, TopoDS_Shape]]:
     except Standard_Failure as exc:
         raise CadError(f"{p}: STEP reader raised: {exc}") from exc
     if status != IFSelect_ReturnStatus.IFSelect_RetDone:
-        raise CadError(f"{p}: unreadable STEP file ({status})")
+        raise CadError(f"{p}: unreadable STEP file: OpenCascade's reader could not parse it ({status.name})")
     doc = _xcaf_document()
     with _occ.quiet_occt():
         transferred = reader.Transfer(doc)
@@ -317,9 +322,9 @@ def read_iges(path: str | os.PathLike[str]) -> list[TopoDS_Shape]:
     Raises :class:`CadError` if the file is missing, not IGES, or holds no
     solid (e.g. an IGES written in faces mode 0).
     """
-    p = _check_readable(path)
+    p = _check_readable(path, "IGES file")
     with open(p, "rb") as fh:
-        first = fh.readline()
+        first = fh.readline(81)
     if len(first.rstrip(b"\r\n")) != 80 or first[72:73] != b"S":
         raise CadError(f"{p}: not an IGES file (first record is not an 80-column start record)")
     IGESControl_Controller.Init_s()
@@ -332,7 +337,7 @@ def read_iges(path: str | os.PathLike[str]) -> list[TopoDS_Shape]:
     except Standard_Failure as exc:
         raise CadError(f"{p}: IGES reader raised: {exc}") from exc
     if status != IFSelect_ReturnStatus.IFSelect_RetDone:
-        raise CadError(f"{p}: unreadable IGES file ({status})")
+        raise CadError(f"{p}: unreadable IGES file: OpenCascade's reader could not parse it ({status.name})")
     out: list[TopoDS_Shape] = []
     for k in range(1, reader.NbShapes() + 1):
         out.extend(_occ.solids(reader.Shape(k)))

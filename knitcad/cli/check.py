@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import GeometryError, UsageError
 from ..geometry.periodic import Periods
+from ..input_files import regular_file
 from ..io.atomic import dumps
 from ..params import DEFAULT_TOLERANCES
 from .common import fmt, params_from, pattern_from, short_failures, table
@@ -50,8 +52,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     path = Path(args.file)
     if path.is_dir():
         raise UsageError(f"{path} is a directory: give the STEP file to check (e.g. {path / 'fabric.step'})")
-    if not path.is_file():
-        raise UsageError(f"{path}: no such file")
+    regular_file(path, "STEP file", sys.maxsize)  # a FIFO or device is refused by name, before it is opened
     try:
         with open(path, "rb") as fh:
             head = fh.read(64)

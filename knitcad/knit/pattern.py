@@ -27,6 +27,7 @@ from enum import Enum
 from types import MappingProxyType
 
 from ..errors import PatternError
+from ..input_files import MAX_PATTERN_FILE_BYTES, InputFileError, read_input
 
 __all__ = [
     "MAX_PRESET_SIZE",
@@ -280,8 +281,12 @@ class Pattern:
 # -- literals ----------------------------------------------------------------
 
 
-def _parse_row(text: str, where: str) -> tuple[Stitch, ...]:
-    """One row of k/p (already stripped). ``where`` prefixes error messages, e.g. ``"row 2"`` or ``"fabric.txt:7"``."""
+def _parse_row(text: str, where: str, echo: bool = True) -> tuple[Stitch, ...]:
+    """One row of k/p (already stripped). ``where`` prefixes error messages, e.g. ``"row 2"`` or ``"fabric.txt:7"``.
+
+    ``echo``: name the offending character in the message (a literal the user
+    typed); a file's content is never echoed (it may not be a pattern at all).
+    """
     out = []
     for col, char in enumerate(text, start=1):
         stitch = _CHAR_TO_STITCH.get(char)
@@ -292,7 +297,8 @@ def _parse_row(text: str, where: str) -> tuple[Stitch, ...]:
                 detail = "';' is not allowed here"
             else:
                 detail = _STITCH_HINT
-            raise PatternError(f"{where}, column {col}: unknown stitch {char!r} ({detail})")
+            what = f"unknown stitch {char!r}" if echo else "not a stitch"
+            raise PatternError(f"{where}, column {col}: {what} ({detail})")
         out.append(stitch)
     return tuple(out)
 
@@ -341,16 +347,23 @@ def read_pattern_file(path: str | os.PathLike[str]) -> Pattern:
 
     ``#`` starts a comment (whole line or trailing); blank and comment-only
     lines are ignored; whitespace around a row is ignored. Errors name the
-    file and the 1-based line number; an unreadable file raises PatternError
-    naming the path.
+    file and the 1-based line and column, never the file's content (it may
+    not be a pattern file at all). Only a regular file of at most
+    :data:`~knitcad.input_files.MAX_PATTERN_FILE_BYTES` is read; anything
+    else (missing, a directory, FIFO or device, too large, not UTF-8) raises
+    PatternError naming the path and what it is.
     """
     name = os.fspath(path)
     try:
-        with open(name, encoding="utf-8-sig") as fh:
-            lines = fh.read().splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise PatternError(f"cannot read pattern file {name}: {reason}") from exc
+        data = read_input(name, "pattern file", MAX_PATTERN_FILE_BYTES)
+    except InputFileError as exc:
+        raise PatternError(str(exc)) from None
+    try:
+        lines = data.decode("utf-8-sig").splitlines()
+    except UnicodeDecodeError as exc:
+        raise PatternError(
+            f"pattern file {name} is not UTF-8 text (byte {exc.start + 1} is not): give a text file of k/p rows"
+        ) from None
     rows: list[tuple[Stitch, ...]] = []
     linenos: list[int] = []
     for lineno, line in enumerate(lines, start=1):
@@ -362,7 +375,7 @@ def read_pattern_file(path: str | os.PathLike[str]) -> Pattern:
             raise PatternError(
                 f"{where}: ';' found: a pattern file holds one row per line (first line = bottom course), without ';'"
             )
-        rows.append(_parse_row(content, where))
+        rows.append(_parse_row(content, where, echo=False))
         linenos.append(lineno)
     if not rows:
         raise PatternError(

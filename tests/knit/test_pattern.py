@@ -228,7 +228,7 @@ def test_read_file_crlf_and_bom(tmp_path):
 @pytest.mark.parametrize(
     "content, fragments",
     [
-        ("kp\n# c\nkx\n", [":3, column 2: unknown stitch 'x'", "k for knit, p for purl"]),
+        ("kp\n# c\nkx\n", [":3, column 2: not a stitch", "k for knit, p for purl"]),  # the file is not echoed
         ("\n\nkpk\npk\n", [":4: row 2 has 2 stitches", "first row (line 3) has 3"]),
         ("kp\nk p\n", [":2, column 2", "spaces are not allowed"]),
         ("kp;pk\n", [":1:", "';' found", "one row per line"]),
@@ -249,17 +249,17 @@ def test_read_file_errors(tmp_path, content, fragments):
 
 def test_read_file_missing(tmp_path):
     missing = tmp_path / "nope.txt"
-    with pytest.raises(PatternError, match="cannot read pattern file") as info:
+    with pytest.raises(PatternError, match="pattern file .*: no such file") as info:
         read_pattern_file(missing)
     assert str(missing) in str(info.value)
 
 
 def test_read_file_directory_and_binary(tmp_path):
-    with pytest.raises(PatternError, match="cannot read pattern file"):
+    with pytest.raises(PatternError, match="is a directory, not a regular file"):
         read_pattern_file(tmp_path)
     b = tmp_path / "binary.bin"
     b.write_bytes(b"\xff\xfe\x00\x80kp")
-    with pytest.raises(PatternError, match="cannot read pattern file") as info:
+    with pytest.raises(PatternError, match="is not UTF-8 text") as info:
         read_pattern_file(b)
     assert str(b) in str(info.value)
 

@@ -26,7 +26,7 @@ from OCP.Geom import Geom_BezierCurve
 from OCP.GeomAbs import GeomAbs_Plane
 from OCP.gp import gp_Ax2, gp_Ax3, gp_Circ, gp_Dir, gp_Pnt, gp_Trsf
 from OCP.GProp import GProp_GProps
-from OCP.Message import Message, Message_Gravity
+from OCP.Message import Message
 from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
 from OCP.Standard import Standard_Failure
 from OCP.TColgp import TColgp_Array1OfPnt
@@ -338,18 +338,20 @@ def shape_from_bytes(data: bytes) -> TopoDS_Shape:
 
 @contextlib.contextmanager
 def quiet_occt() -> Iterator[None]:
-    """Silence OCCT's info and warning chatter on stdout for the duration of the block.
+    """Silence OCCT's messages on stdout for the duration of the block: chatter and errors alike.
 
-    The STEP/IGES transfer statistics go; failures are still printed.
+    The STEP/IGES transfer statistics, and the readers' parse errors (a
+    truncated file printed coloured ``**** ERR StepFile`` lines before
+    knitcad's own message): the caller judges the kernel's return status and
+    raises :class:`~knitcad.errors.CadError` with one line of its own.
     """
-    printers = Message.DefaultMessenger_s().Printers()
-    saved = []
-    for k in range(1, printers.Length() + 1):
-        printer = printers.Value(k)
-        saved.append((printer, printer.GetTraceLevel()))
-        printer.SetTraceLevel(Message_Gravity.Message_Fail)
+    messenger = Message.DefaultMessenger_s()
+    printers = messenger.Printers()
+    saved = [printers.Value(k) for k in range(1, printers.Length() + 1)]
+    for printer in saved:
+        messenger.RemovePrinter(printer)
     try:
         yield
     finally:
-        for printer, level in saved:
-            printer.SetTraceLevel(level)
+        for printer in saved:
+            messenger.AddPrinter(printer)
