@@ -4,7 +4,9 @@
 passed explicitly, as plain values of the lower layers); :func:`failure_report`
 is what a run that failed before it had results writes; :func:`read_report`
 reads a report back and checks it against :data:`REPORT_SCHEMA` for
-``knitcad report``.
+``knitcad report``: strict JSON only, every number finite, lengths positive,
+``status`` one of ``ok`` and ``failed``; anything else is "not a knitcad
+report".
 
 Every report has ``format`` (``"knitcad-report"``), ``format_version``,
 ``status`` (``"ok"`` or ``"failed"``; a failed one also has ``failure``:
@@ -25,7 +27,9 @@ as optional keys: an earlier version 2 report lacks them and still reads.
 from __future__ import annotations
 
 import json
+import math
 import platform
+import re
 from collections.abc import Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
@@ -35,6 +39,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import UsageError
+from ..input_files import MAX_REPORT_BYTES, read_input
 
 if TYPE_CHECKING:  # the results are read, not built, here: no optimizer import for `knitcad report`
     from ..geometry.centreline import YarnPath
@@ -238,9 +243,11 @@ def failure_report(
 # -- the schema -------------------------------------------------------------
 #
 # A small declarative schema of what readers rely on: a type (NUMBER, STR,
-# BOOL, INT), Nullable(spec), [spec] for a list of spec, and a dict of
+# BOOL, INT), Nullable(spec), Number(minimum, strict) for a bounded number,
+# OneOf(values) for a fixed choice, [spec] for a list of spec, and a dict of
 # key -> spec in which a key starting with "?" may be absent. Keys not named
-# are allowed (sections a later version adds).
+# are allowed (sections a later version adds). Every NUMBER is finite, every
+# INT a whole number from 0 to 2**53 (what JSON readers hold exactly).
 
 
 class Nullable:
@@ -250,19 +257,51 @@ class Nullable:
         self.spec = spec
 
 
+class Number:
+    """A finite number of at least ``minimum`` (above it, when ``strict``)."""
+
+    def __init__(self, minimum: float, *, strict: bool = False) -> None:
+        self.minimum = minimum
+        self.strict = strict
+
+    def problem(self, value: float) -> str | None:
+        """What is wrong with a finite number (None: nothing)."""
+        if value > self.minimum or (value == self.minimum and not self.strict):
+            return None
+        return f"must be {'above' if self.strict else 'at least'} {self.minimum:g}"
+
+
+class OneOf:
+    """One of the given strings."""
+
+    def __init__(self, *values: str) -> None:
+        self.values = values
+
+
 NUMBER, STR, BOOL, INT = "number", "string", "boolean", "integer"
 _NUM = Nullable(NUMBER)
+#: A length, a volume: positive.
+_POSITIVE = Number(0.0, strict=True)
+#: Largest integer a report holds (JSON readers hold integers exactly up to 2**53).
+MAX_INT = 2**53
+#: What a report's ``status`` is.
+STATUSES = ("ok", "failed")
 
 #: What ``report.json`` holds, as far as any reader relies on it.
 REPORT_SCHEMA: dict[str, Any] = {
     "format": STR,
     "format_version": INT,
-    "status": STR,
+    "status": OneOf(*STATUSES),
     "knitcad_version": STR,
     "python": STR,
     "cadquery_version": Nullable(STR),
     "opencascade_version": Nullable(STR),
-    "parameters": {"wale_spacing": NUMBER, "course_spacing": NUMBER, "yarn_radius": NUMBER, "contact_gap": NUMBER},
+    "parameters": {
+        "wale_spacing": _POSITIVE,
+        "course_spacing": _POSITIVE,
+        "yarn_radius": _POSITIVE,
+        "contact_gap": Number(0.0),
+    },
     "pattern": STR,
     "pattern_size": {"columns": INT, "rows": INT},
     "?failure": {"stage": Nullable(STR), "kind": STR, "error": STR},
@@ -270,10 +309,10 @@ REPORT_SCHEMA: dict[str, Any] = {
         {
             "name": STR,
             "course": INT,
-            "length": NUMBER,
-            "loop_length_per_stitch": [NUMBER],
-            "solid_volume": _NUM,
-            "expected_volume": NUMBER,
+            "length": _POSITIVE,
+            "loop_length_per_stitch": [_POSITIVE],
+            "solid_volume": Nullable(_POSITIVE),
+            "expected_volume": _POSITIVE,
         }
     ],
     "?contacts": [
@@ -362,12 +401,22 @@ REPORT_SCHEMA: dict[str, Any] = {
 
 def _type_ok(value: Any, kind: str) -> bool:
     if kind == NUMBER:
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
+        return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
     if kind == INT:
-        return isinstance(value, int) and not isinstance(value, bool)
+        return isinstance(value, int) and not isinstance(value, bool) and 0 <= value <= MAX_INT
     if kind == STR:
         return isinstance(value, str)
     return isinstance(value, bool)
+
+
+def _show(value: Any) -> str:
+    """A value as a message quotes it (at most 40 characters)."""
+    text = (
+        json.dumps(value)
+        if not isinstance(value, (dict, list))
+        else ("an object" if isinstance(value, dict) else "a list")
+    )
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def schema_errors(value: Any, spec: Any, where: str = "") -> list[str]:
@@ -389,10 +438,20 @@ def schema_errors(value: Any, spec: Any, where: str = "") -> list[str]:
     """
     if isinstance(spec, Nullable):
         return [] if value is None else schema_errors(value, spec.spec, where)
+    if isinstance(spec, Number):
+        if not _type_ok(value, NUMBER):
+            return [f"{where or 'the file'} must be a finite number, got {_show(value)}"]
+        problem = spec.problem(float(value))
+        return [] if problem is None else [f"{where} {problem}, got {_show(value)}"]
+    if isinstance(spec, OneOf):
+        if isinstance(value, str) and value in spec.values:
+            return []
+        return [f"{where} must be one of {', '.join(map(repr, spec.values))}, got {_show(value)}"]
     if isinstance(spec, str):
         if _type_ok(value, spec):
             return []
-        return [f"{where or 'the file'} must be a {spec}, got {json.dumps(value)[:40]}"]
+        kind = {NUMBER: "a finite number", INT: f"a whole number from 0 to {MAX_INT}"}.get(spec, f"a {spec}")
+        return [f"{where or 'the file'} must be {kind}, got {_show(value)}"]
     if isinstance(spec, list):
         if not isinstance(value, list):
             return [f"{where} must be a list"]
@@ -409,12 +468,89 @@ def schema_errors(value: Any, spec: Any, where: str = "") -> list[str]:
             continue
         errors += schema_errors(value[name], sub, path)
     if not spec and where.endswith("timings_seconds"):
-        errors += [f"{where}.{k} must be a number" for k, v in value.items() if not _type_ok(v, NUMBER)]
+        errors += [f"{where}.{k} must be a finite number" for k, v in value.items() if not _type_ok(v, NUMBER)]
     return errors
 
 
+#: A pattern as a report names it: rows of k/p separated by ';'.
+_PATTERN = re.compile(r"^[kp]+(;[kp]+)*$")
+
+
+def _pattern_errors(data: dict[str, Any]) -> list[str]:
+    """The pattern must be a literal of k/p rows of equal length, as large as ``pattern_size`` says."""
+    pattern, size = data["pattern"], data["pattern_size"]
+    if not _PATTERN.match(pattern):
+        return [f"pattern must be rows of k and p separated by ';', got {_show(pattern)}"]
+    rows = pattern.split(";")
+    if len({len(r) for r in rows}) != 1:
+        return ["pattern has rows of different lengths"]
+    if (size["columns"], size["rows"]) != (len(rows[0]), len(rows)):
+        return [f"pattern_size says {size['columns']} x {size['rows']} but the pattern is {len(rows[0])} x {len(rows)}"]
+    return []
+
+
+def _strict_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number (knitcad writes strict JSON)")
+
+
+def parse_report(text: str, source: str) -> dict[str, Any]:
+    """Parse and check the text of a report; return it.
+
+    Parameters
+    ----------
+    text : str
+        The file's content.
+    source : str
+        Its name, for the messages.
+
+    Returns
+    -------
+    dict
+        The report.
+
+    Raises
+    ------
+    UsageError
+        ``<source>: not a knitcad report: ...`` for anything that is not a
+        report this knitcad could have written: not strict JSON (NaN,
+        Infinity, a number too long to convert, nesting too deep), another
+        format, a format version it does not read, or a field whose type,
+        range or finiteness :data:`REPORT_SCHEMA` does not allow.
+    """
+
+    def refuse(reason: str) -> UsageError:
+        return UsageError(f"{source}: not a knitcad report: {reason}")
+
+    try:
+        data = json.loads(text, parse_constant=_strict_constant)
+    except json.JSONDecodeError as exc:
+        raise refuse(f"not JSON ({exc})") from None
+    except RecursionError:
+        raise refuse("not JSON that can be read (nested too deep)") from None
+    except ValueError as exc:  # a constant, or an integer of more digits than Python converts
+        reason = str(exc) if "JSON number" in str(exc) else "a number too long to read"
+        raise refuse(reason) from None
+    if not isinstance(data, dict) or data.get("format") != REPORT_FORMAT:
+        found = data.get("format") if isinstance(data, dict) else None
+        what = f"its format is {_show(found)}" if found is not None else "it names no format"
+        raise refuse(f"{what}; expected {REPORT_FORMAT!r}")
+    version = data.get("format_version")
+    if not _type_ok(version, INT):
+        raise refuse(f"format_version must be a whole number, got {_show(version)}")
+    if not 1 <= version <= REPORT_FORMAT_VERSION:
+        raise UsageError(
+            f"{source}: report format version {version} is not one this knitcad reads "
+            f"(1 to {REPORT_FORMAT_VERSION}); use the knitcad that wrote it"
+        )
+    errors = schema_errors(data, REPORT_SCHEMA) or _pattern_errors(data)
+    if errors:
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise refuse(f"{errors[0]}{more}")
+    return data
+
+
 def read_report(path: str | Path) -> dict[str, Any]:
-    """Read a ``report.json`` back.
+    """Read a ``report.json`` back (a regular file of at most :data:`~knitcad.input_files.MAX_REPORT_BYTES`).
 
     Parameters
     ----------
@@ -424,36 +560,18 @@ def read_report(path: str | Path) -> dict[str, Any]:
     Returns
     -------
     dict
-        Its content.
+        Its content, checked by :func:`parse_report`.
 
     Raises
     ------
     UsageError
-        The file is missing, unreadable, not JSON, not a knitcad report, of a
-        format version this knitcad does not read, or not following
-        :data:`REPORT_SCHEMA`.
+        The file is missing, not a regular file, too large, unreadable, not
+        UTF-8, or not a knitcad report (:func:`parse_report`).
     """
     p = Path(path)
+    data = read_input(p, "report", MAX_REPORT_BYTES)
     try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UsageError(f"{p}: no such file") from None
-    except OSError as exc:
-        raise UsageError(f"{p}: cannot read: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise UsageError(f"{p}: not a JSON report ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != REPORT_FORMAT:
-        found = data.get("format") if isinstance(data, dict) else None
-        what = f"its format is {found!r}" if found else "it names no format"
-        raise UsageError(f"{p}: not a knitcad report ({what}; expected {REPORT_FORMAT!r})")
-    version = data.get("format_version")
-    if not (isinstance(version, int) and 1 <= version <= REPORT_FORMAT_VERSION):
-        raise UsageError(
-            f"{p}: report format version {version!r} is not one this knitcad reads "
-            f"(1 to {REPORT_FORMAT_VERSION}); use the knitcad that wrote it"
-        )
-    errors = schema_errors(data, REPORT_SCHEMA)
-    if errors:
-        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
-        raise UsageError(f"{p}: not a valid knitcad report: {errors[0]}{more}")
-    return data
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise UsageError(f"{p}: not a knitcad report: not UTF-8 text") from None
+    return parse_report(text, str(p))

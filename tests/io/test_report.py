@@ -44,7 +44,7 @@ def test_read_report_round_trip_and_errors(model, tmp_path) -> None:
     with pytest.raises(UsageError, match="no such file"):
         read_report(tmp_path / "missing.json")
     (tmp_path / "x.json").write_text("{nope")
-    with pytest.raises(UsageError, match="not a JSON report"):
+    with pytest.raises(UsageError, match="not a knitcad report: not JSON"):
         read_report(tmp_path / "x.json")
     (tmp_path / "y.json").write_text("[1, 2]")
     with pytest.raises(UsageError, match="not a knitcad report"):
