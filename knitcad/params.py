@@ -19,6 +19,20 @@ JAMMING_L_OVER_D = 16.7
 #: Peirce's jammed plain knit has wale spacing W = 4 d: the head of a loop must
 #: hold the two legs of the loop above side by side plus its own two flanks.
 JAMMED_W_OVER_D = 4.0
+#: Smallest and largest yarn radius R, mm. ``knitcad build kp;pk`` (unit cells,
+#: relaxation, solids, interference check, files) and ``knitcad check`` of its
+#: STEP file ran at both, at the paper's ratios W/R, C/R and gap/R; the kernels'
+#: and OpenCascade's absolute tolerances (1e-7 mm) are 1e-4 R at the smallest.
+MIN_YARN_RADIUS = 1e-3
+MAX_YARN_RADIUS = 1e3
+#: Largest wale spacing, in yarn radii: the eight unit cells were optimized and
+#: met every requirement at W = 200 R and at 1000 R (C = 17 R); beyond, a loop
+#: of a few segments spans hundreds of radii, which no knitted fabric has.
+MAX_WALE_OVER_R = 200.0
+#: Largest course spacing, in yarn radii: the unit cells meet their requirements
+#: at C = 40 R (W = 28 R) and miss their length target (5.5 % against 5 %) at
+#: 67 R and beyond.
+MAX_COURSE_OVER_R = 40.0
 
 
 @dataclass(frozen=True)
@@ -43,11 +57,22 @@ class FabricParams:
         them is empty rather than a numerically fragile tangency. The FEA deck
         closes it at the start (``ADJUST``, see :mod:`knitcad.fea.abaqus`).
 
+    Bounds (every length has an upper bound, so no value reaches a compiled
+    kernel that it cannot represent: before, W = 1e300 corrupted the
+    kernel's memory and W = 1e10 "converged"):
+
+    * :data:`MIN_YARN_RADIUS` <= R <= :data:`MAX_YARN_RADIUS` (0.001 to 1000 mm);
+    * 2 R < C <= :data:`MAX_COURSE_OVER_R` R (40 R): consecutive courses must pass;
+    * 4 d = 8 R < W <= :data:`MAX_WALE_OVER_R` R (200 R): Peirce's jammed knit, W = 4 d;
+    * 0 <= gap <= 0.1 R: a contact, not a space.
+
+    Parameters within these bounds that allow no overlap-free loop end in an
+    :class:`~knitcad.errors.OptimizationError` naming the requirement.
+
     Raises
     ------
     ParameterError
-        A value is not a finite number, not positive, or the three lengths
-        admit no knit loop (2R >= C, W <= 4d, gap > 0.1 R).
+        A value is not a finite number, not positive, or outside the bounds above.
     """
 
     wale_spacing: float = 21.2
@@ -69,23 +94,38 @@ class FabricParams:
                 raise ParameterError(f"{name} must be positive, got {getattr(self, name):g}")
         if self.contact_gap < 0.0:
             raise ParameterError(f"contact_gap must be zero or positive, got {self.contact_gap:g}")
-        d = self.diameter
-        if self.contact_gap > 0.1 * self.yarn_radius:
+        R, d = self.yarn_radius, self.diameter
+        if not MIN_YARN_RADIUS <= R <= MAX_YARN_RADIUS:
             raise ParameterError(
-                f"contact_gap {self.contact_gap:g} is not a contact: it must be at most "
-                f"0.1 * yarn_radius = {0.1 * self.yarn_radius:g}"
+                f"yarn_radius {R:g} is outside {MIN_YARN_RADIUS:g} to {MAX_YARN_RADIUS:g} (mm): "
+                "the range the model was run and checked in"
+            )
+        if self.contact_gap > 0.1 * R:
+            raise ParameterError(
+                f"contact_gap {self.contact_gap:g} is not a contact: it must be at most 0.1 * yarn_radius = {0.1 * R:g}"
             )
         if d >= self.course_spacing:
             raise ParameterError(
-                f"yarn_radius {self.yarn_radius:g} is too large for course_spacing "
+                f"yarn_radius {R:g} is too large for course_spacing "
                 f"{self.course_spacing:g}: the yarn diameter 2R = {d:g} must be smaller "
                 f"than the course spacing (consecutive courses could not pass)"
+            )
+        if self.course_spacing > MAX_COURSE_OVER_R * R:
+            raise ParameterError(
+                f"course_spacing {self.course_spacing:g} is too large for yarn_radius {R:g}: it must be at most "
+                f"{MAX_COURSE_OVER_R:g} yarn radii = {MAX_COURSE_OVER_R * R:g} (the unit cells miss their length "
+                "targets beyond)"
             )
         if self.wale_spacing <= JAMMED_W_OVER_D * d:
             raise ParameterError(
                 f"wale_spacing {self.wale_spacing:g} is too small for yarn_radius "
-                f"{self.yarn_radius:g}: it must exceed {JAMMED_W_OVER_D:g} yarn diameters "
+                f"{R:g}: it must exceed {JAMMED_W_OVER_D:g} yarn diameters "
                 f"= {JAMMED_W_OVER_D * d:g} (Peirce's jammed plain knit, W = 4d)"
+            )
+        if self.wale_spacing > MAX_WALE_OVER_R * R:
+            raise ParameterError(
+                f"wale_spacing {self.wale_spacing:g} is too large for yarn_radius {R:g}: it must be at most "
+                f"{MAX_WALE_OVER_R:g} yarn radii = {MAX_WALE_OVER_R * R:g}"
             )
 
     @property

@@ -22,7 +22,13 @@ from hypothesis import strategies as st
 from knitcad.cli import main
 from knitcad.errors import ParameterError, PatternError
 from knitcad.knit.pattern import Pattern, read_pattern_file, resolve_pattern
-from knitcad.params import FabricParams
+from knitcad.params import (
+    MAX_COURSE_OVER_R,
+    MAX_WALE_OVER_R,
+    MAX_YARN_RADIUS,
+    MIN_YARN_RADIUS,
+    FabricParams,
+)
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
@@ -97,9 +103,83 @@ def test_any_numbers_are_parameters_or_a_parameter_error(w: float, c: float, r: 
         p = FabricParams(wale_spacing=w, course_spacing=c, yarn_radius=r, contact_gap=g)
     except ParameterError:
         return
+    _within_bounds(p)
+
+
+def _within_bounds(p: FabricParams) -> None:
+    """Every documented bound: what the unit cells were run at."""
+    R = p.yarn_radius
     assert all(math.isfinite(v) for v in p.as_dict().values())
-    assert 2 * p.yarn_radius < p.course_spacing and p.wale_spacing > 8 * p.yarn_radius
-    assert 0 <= p.contact_gap <= 0.1 * p.yarn_radius
+    assert MIN_YARN_RADIUS <= R <= MAX_YARN_RADIUS
+    assert 2 * R < p.course_spacing <= MAX_COURSE_OVER_R * R
+    assert 8 * R < p.wale_spacing <= MAX_WALE_OVER_R * R
+    assert 0 <= p.contact_gap <= 0.1 * R
+
+
+#: Any magnitude a float holds, 1e-308 to 1e308, either sign: log-uniform, so every decade is tried.
+magnitudes = st.builds(
+    lambda sign, exponent: sign * 10.0**exponent,
+    st.sampled_from([1.0, 1.0, 1.0, -1.0]),
+    st.floats(min_value=-308.0, max_value=308.0),
+)
+#: Near the accepted region: the paper's values scaled by any factor of 1e-4 to 1e4 (accepted or just refused).
+scaled = st.builds(lambda v, e: v * 10.0**e, st.sampled_from([0.75, 12.8, 21.2, 0.005]), st.floats(-4.0, 4.0))
+
+
+@SETTINGS
+@given(w=magnitudes | scaled, c=magnitudes | scaled, r=magnitudes | scaled, g=magnitudes | scaled | st.just(0.0))
+def test_parameters_across_the_whole_float_range_are_bounded_or_refused(w, c, r, g) -> None:
+    """W, C, R, gap from 1e-308 to 1e308: a ParameterError, or values inside every bound."""
+    try:
+        p = FabricParams(wale_spacing=w, course_spacing=c, yarn_radius=r, contact_gap=g)
+    except ParameterError:
+        return
+    _within_bounds(p)
+
+
+@pytest.fixture(scope="module")
+def cell_energy():
+    """The initial energy of unit cell 0 for given parameters, from the compiled kernel."""
+    from knitcad.knit.unit_cells import ALL_CONTEXTS
+    from knitcad.solve.energy import DEFAULT_WEIGHTS, energy_function
+    from knitcad.solve.unit_cells import unit_cell_contacts, unit_cell_curveset, unit_cell_map
+
+    def energy(params: FabricParams) -> float:
+        cmap = unit_cell_map(ALL_CONTEXTS[0], params)
+        cs = unit_cell_curveset(cmap)
+        contacts = unit_cell_contacts(cs, cs.nodes(cmap.x0))
+        fun = energy_function(
+            cs, contacts, params.yarn_radius, params.contact_distance, params.course_spacing, DEFAULT_WEIGHTS
+        )
+        f, grad = fun(cmap.x0)
+        assert math.isfinite(f) and all(math.isfinite(x) for x in grad.tolist())
+        return f
+
+    energy(FabricParams())  # compile once
+    return energy
+
+
+#: Parameter sets around the accepted region: R over six decades, W, C, gap in and just out of their bounds.
+around_bounds = st.builds(
+    lambda r, w, c, g: (r * w, r * c, r, r * g),
+    st.floats(-3.5, 3.5).map(lambda e: 10.0**e),
+    st.floats(7.5, 220.0),
+    st.floats(1.9, 44.0),
+    st.floats(0.0, 0.11),
+)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(wcrg=around_bounds)
+def test_any_accepted_parameters_reach_the_kernel_as_finite_numbers(cell_energy, wcrg) -> None:
+    """What the bounds let through, the compiled energy evaluates to a finite value and gradient."""
+    w, c, r, g = wcrg
+    try:
+        p = FabricParams(wale_spacing=w, course_spacing=c, yarn_radius=r, contact_gap=g)
+    except ParameterError:
+        return
+    _within_bounds(p)
+    cell_energy(p)
 
 
 @SETTINGS
@@ -160,3 +240,70 @@ def test_any_bytes_as_a_step_file_end_in_a_documented_error(data: bytes) -> None
         lines = [ln for ln in e.splitlines() if ln.startswith("knitcad: error:")]
         assert len(lines) == 1 and "Traceback" not in e, e
         assert sorted(p.name for p in Path(tmp).iterdir()) == ["f.step"]
+
+
+@pytest.fixture(scope="module")
+def a_report() -> dict:
+    """A real report.json (a 2 x 2 fabric's centrelines: no CAD)."""
+    import knitcad
+
+    return knitcad.build("kp;pk").report()
+
+
+json_leaves = (
+    st.none()
+    | st.booleans()
+    | st.integers(min_value=-(10**30), max_value=10**30)
+    | st.integers(min_value=10**200, max_value=10**300)
+    | st.floats(allow_nan=True, allow_infinity=True)
+    | st.text(max_size=20)
+)
+json_values = st.recursive(
+    json_leaves,
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=5), inner, max_size=3),
+    max_leaves=8,
+)
+
+
+def _paths(data, prefix=()):
+    """Every path to a value in nested dicts and lists."""
+    yield prefix
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _paths(v, (*prefix, k))
+    elif isinstance(data, list):
+        for k, v in enumerate(data[:3]):
+            yield from _paths(v, (*prefix, k))
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_any_edited_report_is_a_report_or_not_a_knitcad_report(a_report, data) -> None:
+    """A report with any value anywhere replaced (NaN, Infinity, huge integers, wrong types): exit 0 or 2, one line."""
+    import copy
+    import json
+
+    rep = copy.deepcopy(a_report)
+    paths = list(_paths(rep))[1:]
+    for _ in range(data.draw(st.integers(1, 3))):
+        path = data.draw(st.sampled_from(paths))
+        value = data.draw(json_values)
+        try:  # an earlier edit may have replaced part of the path
+            target = rep
+            for k in path[:-1]:
+                target = target[k]
+            target[path[-1]] = value
+        except (IndexError, KeyError, TypeError):
+            continue
+    text = json.dumps(rep, allow_nan=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        f = Path(tmp) / "report.json"
+        f.write_text(text)
+        code, out, err = _run(["report", str(f)])
+    assert code in (0, 2), err
+    if code == 2:
+        _usage_error_only(code, out, err)
+        assert "not a knitcad report" in err or "format version" in err
+    else:
+        assert err == "" and "pattern:" in out
+        assert " nan" not in out and " inf" not in out

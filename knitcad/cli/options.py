@@ -10,7 +10,14 @@ from types import MappingProxyType
 from typing import Any, NoReturn
 
 from ..knit.pattern import PRESETS
-from ..params import FabricParams
+from ..params import (
+    JAMMED_W_OVER_D,
+    MAX_COURSE_OVER_R,
+    MAX_WALE_OVER_R,
+    MAX_YARN_RADIUS,
+    MIN_YARN_RADIUS,
+    FabricParams,
+)
 from .common import error_line
 
 
@@ -110,7 +117,7 @@ def param_options() -> argparse.ArgumentParser:
         type=float,
         default=d.wale_spacing,
         metavar="W",
-        help=f"wale spacing W (default {d.wale_spacing:g})",
+        help=f"wale spacing W (default {d.wale_spacing:g}; {2 * JAMMED_W_OVER_D:g} R < W <= {MAX_WALE_OVER_R:g} R)",
     )
     g.add_argument(
         "--course-spacing",
@@ -118,7 +125,7 @@ def param_options() -> argparse.ArgumentParser:
         type=float,
         default=d.course_spacing,
         metavar="C",
-        help=f"course spacing C (default {d.course_spacing:g})",
+        help=f"course spacing C (default {d.course_spacing:g}; 2 R < C <= {MAX_COURSE_OVER_R:g} R)",
     )
     g.add_argument(
         "--yarn-radius",
@@ -126,14 +133,14 @@ def param_options() -> argparse.ArgumentParser:
         type=float,
         default=d.yarn_radius,
         metavar="R",
-        help=f"yarn radius R (default {d.yarn_radius:g})",
+        help=f"yarn radius R (default {d.yarn_radius:g}; {MIN_YARN_RADIUS:g} to {MAX_YARN_RADIUS:g} mm)",
     )
     g.add_argument(
         "--gap",
         type=float,
         default=d.contact_gap,
         metavar="G",
-        help=f"surface gap at a contact (default {d.contact_gap:g})",
+        help=f"surface gap at a contact (default {d.contact_gap:g}; 0 to 0.1 R)",
     )
     return p
 

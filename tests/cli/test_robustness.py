@@ -204,7 +204,7 @@ def test_report_refuses_other_files_in_one_line(built, tmp_path, capsys, error_l
     assert main(["report", str(bad)]) == 2
     o, e = capsys.readouterr()
     assert o == ""  # nothing half printed
-    assert "courses[1].length must be a number" in error_line(e)
+    assert "courses[1].length must be a finite number" in error_line(e)
     rep = json.loads((built.out / "report.json").read_text())
     rep["format_version"] = 99
     bad.write_text(json.dumps(rep))
