@@ -11,6 +11,7 @@ from ..errors import UsageError
 from ..sizing import Stage
 from .common import build_from, check_workers, executor_from, gap_summary, params_from, pattern_from, refuse_oversize
 from .progress import ProgressPrinter
+from .staging import check_out_dir
 
 if TYPE_CHECKING:
     from .options import SharedOptions
@@ -35,7 +36,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     quiet = getattr(args, "quiet", False)
     params = params_from(args)
     pattern = pattern_from(args)
-    target = Path(args.out)
+    target = check_out_dir(args.out)
     if target.is_dir():
         target = target / "preview.png"
     parent = target.parent if str(target.parent) else Path(".")
