@@ -17,12 +17,22 @@ import stat
 
 from .errors import UsageError
 
-__all__ = ["MAX_PATTERN_FILE_BYTES", "MAX_REPORT_BYTES", "InputFileError", "file_kind", "read_input", "regular_file"]
+__all__ = [
+    "MAX_PATTERN_FILE_BYTES",
+    "MAX_REPORT_BYTES",
+    "MAX_STUDY_FILE_BYTES",
+    "InputFileError",
+    "file_kind",
+    "read_input",
+    "regular_file",
+]
 
 #: Largest pattern file read: 16 MiB. The largest pattern a preset may ask for
 #: (2048 x 2048 stitches) is a 4.2 MB file, and the size estimate refuses far
 #: smaller ones (300 x 300) unless forced.
 MAX_PATTERN_FILE_BYTES = 16 * 2**20
+#: Largest study file read: 16 MiB (a grid of 10,000 cases is a few kB; an explicit list of them about 1 MB).
+MAX_STUDY_FILE_BYTES = 16 * 2**20
 #: Largest report.json read: 256 MiB. A report holds about 2.5 kB per stitch
 #: (jersey 16 x 16: 0.6 MB), so this is a 100,000-stitch fabric, beyond what the
 #: size estimate lets run unforced.

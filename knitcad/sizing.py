@@ -23,6 +23,11 @@ from .errors import UsageError
 MAX_SECONDS = 2 * 3600.0
 #: Largest share of the memory available at start-up a run may plan to use.
 MAX_MEMORY_FRACTION = 0.8
+#: Most cases a study may have without forcing: counted before a case is built
+#: (a 1000 x 1000 grid was still being checked after 120 s at 1.5 GB).
+MAX_STUDY_CASES = 10_000
+#: Longest a study may take on the workers it runs on, without forcing (24 hours).
+MAX_STUDY_SECONDS = 24 * 3600.0
 
 
 class Stage(Enum):
@@ -151,6 +156,51 @@ def available_megabytes() -> float | None:
 
 class SizeError(UsageError):
     """A run is estimated to take too long or need too much memory."""
+
+
+def check_study_cases(n_cases: int, *, flag: str = "--force-size", force: bool = False) -> None:
+    """Refuse a study of more than :data:`MAX_STUDY_CASES` cases (counted before any is built), unless forced.
+
+    Raises
+    ------
+    SizeError
+        Too many cases.
+    """
+    if force or n_cases <= MAX_STUDY_CASES:
+        return
+    raise SizeError(
+        f"the study has {n_cases:,} cases, more than the {MAX_STUDY_CASES:,} a study may have; "
+        f"split it into smaller studies, or {flag} to run it anyway"
+    )
+
+
+def check_study_time(
+    n_cases: int, seconds: float, workers: int, *, flag: str = "--force-size", force: bool = False
+) -> None:
+    """Refuse a study whose cases take more than :data:`MAX_STUDY_SECONDS` on ``workers`` workers, unless forced.
+
+    Parameters
+    ----------
+    n_cases : int
+        Cases to run.
+    seconds : float
+        Their estimated time, summed (one worker).
+    workers : int
+        Worker threads they run on.
+
+    Raises
+    ------
+    SizeError
+        The estimate is too long.
+    """
+    wall = seconds / max(1, workers)
+    if force or wall <= MAX_STUDY_SECONDS:
+        return
+    raise SizeError(
+        f"the study's {n_cases:,} cases are estimated to take {format_duration(wall)} on {workers} "
+        f"worker{'s' if workers != 1 else ''} ({format_duration(seconds)} of work), beyond "
+        f"{format_duration(MAX_STUDY_SECONDS)}; run fewer or smaller cases, more workers, or {flag} to run it anyway"
+    )
 
 
 def format_duration(seconds: float) -> str:

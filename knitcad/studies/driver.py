@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 from .._version import __version__
 from ..errors import UsageError
 from ..parallel import default_workers
+from ..sizing import check_study_time
 from .case import CaseResult, CaseTask, result_from_marker, run_case
 from .case_id import case_id, case_key
 from .folders import CASES, completed, remove_temporary, study_lock
@@ -254,35 +255,52 @@ def run_study(
     StudyError
         The study has problems (all listed); nothing was started.
     UsageError
-        ``DIR`` cannot be written, another study holds it, or the cluster
-        cannot be reached or runs another knitcad.
+        ``DIR`` cannot be written, another run holds it, the cluster cannot be
+        reached or runs another knitcad, or the cases are estimated to take
+        longer than :data:`knitcad.sizing.MAX_STUDY_SECONDS` on its workers
+        (unless ``force_size``). Nothing is written then: the folder is made
+        only once the study is accepted and its cluster reached.
     """
     t_start = time.perf_counter()
     if not isinstance(study, Study):
         study = load_study(study, force_size=force_size)
     if workers is not None and workers < 1:
         raise UsageError(f"workers must be at least 1, got {workers}")
-    root = Path(out).absolute()
-    if root.exists() and not root.is_dir():
-        raise UsageError(f"cannot write to {root}: it exists and is not a directory")
-    try:
-        (root / CASES).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"cannot write to {root}: {exc.strerror or exc}") from exc
+    root = _study_folder(out)
     cases_dir = root / CASES
     token = uuid.uuid4().hex
     ids = {c.number: case_id(c, study.outputs) for c in study.cases}
-    with study_lock(root):
-        remove_temporary(cases_dir)
+    # Nothing is written until the study is accepted and its cluster reached: a folder that
+    # exists is locked now (a lock writes nothing); one that does not is made after that.
+    with contextlib.ExitStack() as stack:
+        if root.is_dir():
+            stack.enter_context(study_lock(root))
         results: dict[int, CaseResult] = {}
         todo: list[Case] = []
         for c in study.cases:
-            marker = None if rerun else completed(cases_dir, ids[c.number])
+            marker = None if rerun or not cases_dir.is_dir() else completed(cases_dir, ids[c.number])
             if marker is None:
                 todo.append(c)
             else:
                 results[c.number] = result_from_marker(marker, ran=False)
-        n_workers = 0
+        seconds = study.seconds * len(todo) / max(1, len(study.cases))
+        if client is None and scheduler is None and todo:
+            check_study_time(len(todo), seconds, workers or default_workers(), force=force_size)
+        cl = stack.enter_context(_client(client, scheduler, workers)) if todo else None
+        n_workers = max(1, sum(cl.nthreads().values())) if cl is not None else 0
+        if cl is not None and (client is not None or scheduler is not None):
+            check_study_time(len(todo), seconds, n_workers, force=force_size)
+        if not root.is_dir():
+            try:
+                root.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise UsageError(f"cannot write to {root}: {exc.strerror or exc}") from exc
+            stack.enter_context(study_lock(root))
+        try:
+            cases_dir.mkdir(exist_ok=True)
+        except OSError as exc:
+            raise UsageError(f"cannot write to {root}: {exc.strerror or exc}") from exc
+        remove_temporary(cases_dir)
         tasks = [
             CaseTask(
                 case=c,
@@ -298,10 +316,9 @@ def run_study(
         ]
         try:
             if tasks:
-                with _client(client, scheduler, workers) as cl:
-                    n_workers = max(1, sum(cl.nthreads().values()))
-                    for res in _run_tasks(cl, tasks, len(study.cases), progress):
-                        results[res.number] = res
+                assert cl is not None
+                for res in _run_tasks(cl, tasks, len(study.cases), progress):
+                    results[res.number] = res
         finally:
             remove_temporary(cases_dir)  # what a dead or interrupted worker left
         ordered = tuple(results[c.number] for c in study.cases)
@@ -321,6 +338,21 @@ def run_study(
         seconds=time.perf_counter() - t_start,
         workers=n_workers,
     )
+
+
+def _study_folder(out: str | os.PathLike[str]) -> Path:
+    """The study folder, checked writable without creating anything (an empty --out is refused)."""
+    if not os.fspath(out).strip():
+        raise UsageError("--out is empty: give the study folder (e.g. --out sweep-out)")
+    root = Path(out).absolute()
+    if root.exists() and not root.is_dir():
+        raise UsageError(f"cannot write to {root}: it exists and is not a directory")
+    p = root
+    while not p.exists() and p.parent != p:
+        p = p.parent
+    if not p.is_dir() or not os.access(p, os.W_OK | os.X_OK):
+        raise UsageError(f"cannot write to {root}: {p} is not a writable directory")
+    return root
 
 
 def _visible(result: CaseResult, cases_dir: Path) -> CaseResult:

@@ -11,12 +11,11 @@ While it runs, a case writes into ``DIR/cases/.tmp-<case-id>-XXXX/`` (with an
 a reader nor a resumed study ever sees half a case. A worker killed mid-case
 leaves only its ``.tmp-`` folder, which the study removes
 (:func:`remove_temporary`). The study holds :func:`study_lock` on ``DIR``
-meanwhile, so that no second study writes there at the same time.
+meanwhile (the folder's own lock: no lock file), so that no second run writes there at the same time.
 """
 
 from __future__ import annotations
 
-import contextlib
 import errno
 import json
 import os
@@ -24,13 +23,13 @@ import shutil
 import socket
 import tempfile
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
 from typing import Any
 
-from ..errors import UsageError
 from ..io.atomic import write_json
+from ..io.folder_lock import FolderLock
 
 __all__ = [
     "CASES",
@@ -58,8 +57,6 @@ TMP_PREFIX = ".tmp-"
 OWNER = ".owner"
 #: ``format`` of the markers.
 MARKER_FORMAT = "knitcad-case"
-#: The lock file a running study holds in ``DIR``.
-LOCK = ".sweep.lock"
 
 
 def _umask() -> int:
@@ -97,23 +94,13 @@ def remove_temporary(cases_dir: Path) -> list[Path]:
     return removed
 
 
-@contextlib.contextmanager
-def study_lock(out: Path) -> Iterator[None]:
-    """Hold an exclusive lock on the study folder ``out`` (another study there is refused)."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX: no lock
-        yield
-        return
-    fh = open(out / LOCK, "a+")  # noqa: SIM115 - held for the whole block
-    try:
-        try:
-            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as exc:
-            raise UsageError(f"another knitcad sweep is writing into {out}; wait for it or use another --out") from exc
-        yield
-    finally:
-        fh.close()
+def study_lock(out: Path) -> FolderLock:
+    """An exclusive lock on the study folder ``out`` (:class:`~knitcad.io.folder_lock.FolderLock`).
+
+    Another study, or a build, writing there is refused with its process id.
+    The lock is the folder's own (``flock``): no file is made, none is left.
+    """
+    return FolderLock(out)
 
 
 class CaseFolder:

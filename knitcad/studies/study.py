@@ -47,9 +47,10 @@ from typing import Any
 from ..api.formats import DEFAULT_FORMATS, FORMAT_NAMES
 from ..api.outputs import BuildOutputs
 from ..errors import ParameterError, PatternError, StudyError, UsageError
+from ..input_files import MAX_STUDY_FILE_BYTES, read_input
 from ..knit.pattern import Pattern, read_pattern_file, resolve_pattern
 from ..params import FabricParams
-from ..sizing import SizeError, Stage, check_size, estimate
+from ..sizing import SizeError, Stage, available_megabytes, check_size, check_study_cases, estimate
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -202,12 +203,15 @@ class Study:
         What every case writes.
     axes : tuple of str
         The study keys whose value differs between cases.
+    seconds : float
+        The cases' estimated time, summed (one worker; :func:`knitcad.sizing.estimate`).
     """
 
     name: str
     cases: tuple[Case, ...]
     outputs: Outputs = field(default_factory=Outputs)
     axes: tuple[str, ...] = ()
+    seconds: float = 0.0
 
 
 class _Bad:
@@ -494,6 +498,16 @@ def _cases(chk: _Checker, data: Mapping[str, Any]) -> list[dict[str, Any]]:
     return [base]
 
 
+def count_cases(data: Mapping[str, Any]) -> int:
+    """How many cases a study's table makes, counted before any is built (values not checked)."""
+    grid, listed = data.get("grid"), data.get("case")
+    if isinstance(grid, Mapping):
+        return math.prod(len(v) for k, v in grid.items() if k in CASE_KEYS and isinstance(v, list) and v)
+    if isinstance(listed, list):
+        return len(listed)
+    return 1
+
+
 def load_study(
     source: str | os.PathLike[str] | Mapping[str, Any],
     *,
@@ -521,6 +535,8 @@ def load_study(
     ------
     StudyError
         Every problem found, each naming its case (or table) and key.
+    SizeError
+        The study has more than :data:`knitcad.sizing.MAX_STUDY_CASES` cases (counted first).
     UsageError
         The file cannot be read.
     """
@@ -531,15 +547,16 @@ def load_study(
         path = Path(source)
         name = str(path)
         folder = Path(base_dir) if base_dir is not None else path.parent
+        data_bytes = read_input(path, "study file", MAX_STUDY_FILE_BYTES)
         try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-            raise UsageError(f"cannot read study file {path}: {reason}") from exc
+            text = data_bytes.decode("utf-8")
+        except UnicodeDecodeError:
+            raise UsageError(f"study file {path} is not UTF-8 text") from None
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise StudyError(name, [f"not valid TOML: {_one_line(exc)}"]) from exc
+    check_study_cases(count_cases(data), force=force_size)
     chk = _Checker(folder)
     merged = _cases(chk, data)
     outputs = _outputs(chk, data.get("outputs"))
@@ -547,6 +564,9 @@ def load_study(
     labels, axes = _labels(written)
     cases: list[Case] = []
     seen: dict[tuple[str, tuple[float, ...]], str] = {}
+    available = available_megabytes()  # once: a grid of thousands of cases read /proc/meminfo for each
+    stages = outputs.stages()
+    total_seconds = 0.0
     for n, (m, w, label) in enumerate(zip(merged, written, labels, strict=True), start=1):
         if any(isinstance(v, _Bad) for v in m.values()):
             continue  # its bad value is reported where it is written
@@ -558,12 +578,11 @@ def load_study(
             msg = _one_line(exc)
             chk.add(label, _key_of(msg), _in_keys(msg))
             continue
+        est = estimate(pattern.n_cols * pattern.n_rows, stages)
         if not force_size:
             try:
                 check_size(
-                    estimate(pattern.n_cols * pattern.n_rows, outputs.stages()),
-                    what=f"pattern {pattern.n_cols} x {pattern.n_rows}",
-                    flag="--force-size",
+                    est, what=f"pattern {pattern.n_cols} x {pattern.n_rows}", flag="--force-size", available=available
                 )
             except SizeError as exc:
                 chk.add(label, "pattern", _one_line(exc))
@@ -573,9 +592,10 @@ def load_study(
             chk.add(label, "", f"is the same fabric as {seen[same]} (same pattern and parameters)")
             continue
         seen[same] = f"case {n}"
+        total_seconds += est.seconds
         cases.append(Case(number=n, inputs=tuple(w.items()), pattern=pattern, params=params, label=label))
     if chk.problems:
         raise StudyError(name, chk.problems)
     if not cases:
         raise StudyError(name, ["no case to run"])
-    return Study(name=name, cases=tuple(cases), outputs=outputs, axes=axes)
+    return Study(name=name, cases=tuple(cases), outputs=outputs, axes=axes, seconds=total_seconds)

@@ -76,7 +76,7 @@ def test_leftovers_of_dead_workers_are_removed(tmp_path: Path) -> None:
 
 def test_one_study_at_a_time_per_folder(tmp_path: Path) -> None:
     with study_lock(tmp_path):
-        with pytest.raises(UsageError, match="another knitcad sweep is writing into"), study_lock(tmp_path):
+        with pytest.raises(UsageError, match="another knitcad run .* is writing into it"), study_lock(tmp_path):
             pass
     with study_lock(tmp_path):  # released
         pass
