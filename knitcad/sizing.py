@@ -12,6 +12,7 @@ Standard library only.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from enum import Enum
@@ -140,6 +141,100 @@ def estimate(stitches: int, stages: tuple[Stage, ...], *, periodic: bool = False
     return Estimate(stitches, seconds, FIXED.megabytes + stitches * held, tuple(stages))
 
 
+#: Yarn per stitch over Peirce's loop length 2C + W + 5.94 d, for the mesh estimate: the model's loops
+#: are 13 % longer at the paper's parameters (kp;pk 63 mm a stitch against 55.7; jersey 4 x 4 the same).
+LOOP_OVER_PEIRCE = 1.15
+
+
+@dataclass(frozen=True)
+class MeshCosts:
+    """What a mesh costs per node, and how many nodes it has, from ``knitcad mesh 'kp;pk'`` runs.
+
+    Hexahedra: the yarn is cut into stations every ``h`` along it, each an
+    O-grid of about max(12, N^2 / 4) cells (N around: 12 at 8, 35 at 16, 237
+    at 32 measured), with 5.3 nodes a cell for 20-node types (1.45 for 8-node).
+    Tetrahedra: gmsh fills the volume with about 6 V / h^3 tetrahedra (5.9 at
+    h = R / 2, 5.1 at R / 4), 2 V / h^3 nodes for C3D4 and 12 V / h^3 for C3D10
+    (an upper bound of the measured 1.7 and 10). Time and memory per node: the
+    dearest seen, hexahedra 0.1 ms and 1 kB (around 32: 177,000 nodes in 11 s
+    and 75 MB), tetrahedra 1 ms and 3 kB (h = R / 4: 78,000 nodes in 45 s, C3D10
+    90,000 in 46 s; the gmsh worker's memory included).
+    """
+
+    hex_seconds_per_node: float = 1e-4
+    hex_megabytes_per_node: float = 1e-3
+    tet_seconds_per_node: float = 1e-3
+    tet_megabytes_per_node: float = 3e-3
+
+
+MESH_COSTS = MeshCosts()
+
+
+@dataclass(frozen=True)
+class MeshEstimate:
+    """A mesh's estimated size: nodes, seconds, megabytes (see :class:`MeshCosts`)."""
+
+    nodes: float
+    seconds: float
+    megabytes: float
+
+
+def mesh_estimate(
+    stitches: int,
+    loop_length: float,
+    radius: float,
+    *,
+    elements: str = "hex",
+    element_size: float | None = None,
+    around: int = 8,
+    quadratic: bool = True,
+    costs: MeshCosts = MESH_COSTS,
+) -> MeshEstimate:
+    """Estimate the mesh of a fabric from its options, before a node is made.
+
+    Parameters
+    ----------
+    stitches : int
+        Columns times rows.
+    loop_length : float
+        Peirce's loop length 2C + W + 5.94 d (mm): the yarn per stitch is about
+        :data:`LOOP_OVER_PEIRCE` times it.
+    radius : float
+        Yarn radius R (mm).
+    elements : str
+        ``hex`` or ``tet``.
+    element_size : float, optional
+        Station spacing (hex; default 2R quadratic, R linear) or maximum size (tet; default R / 2).
+    around : int
+        Hexahedra: element edges around the yarn.
+    quadratic : bool
+        20-node hexahedra or 10-node tetrahedra.
+
+    Returns
+    -------
+    MeshEstimate
+        Nodes, seconds and megabytes (floats: a tiny element size gives astronomical
+        figures, not an overflow).
+    """
+    length = stitches * LOOP_OVER_PEIRCE * loop_length
+    if elements == "tet":
+        h = float(element_size) if element_size is not None else radius / 2.0
+        nodes = (12.0 if quadratic else 2.0) * math.pi * radius**2 * length / h**3
+        return MeshEstimate(nodes, nodes * costs.tet_seconds_per_node, nodes * costs.tet_megabytes_per_node)
+    h = float(element_size) if element_size is not None else (2.0 if quadratic else 1.0) * radius
+    cells = length / h * max(12.0, around * around / 4.0)
+    nodes = cells * (5.3 if quadratic else 1.45)
+    return MeshEstimate(nodes, nodes * costs.hex_seconds_per_node, nodes * costs.hex_megabytes_per_node)
+
+
+def with_mesh(est: Estimate, mesh: MeshEstimate) -> Estimate:
+    """The run's estimate with its mesh: the mesh's time added, its memory held on top of :data:`FIXED`."""
+    stages = est.stages if Stage.MESH in est.stages else (*est.stages, Stage.MESH)
+    return Estimate(
+        est.stitches, est.seconds + mesh.seconds, max(est.megabytes, FIXED.megabytes + mesh.megabytes), stages
+    )
+
+
 def available_megabytes() -> float | None:
     """Return the memory available now (``MemAvailable`` of /proc/meminfo), or None if unknown."""
     try:
@@ -212,8 +307,21 @@ def format_duration(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
+def is_quadratic(elements: str, element_type: str | None = None, order: int = 1) -> bool:
+    """Whether a mesh's elements carry mid-edge nodes (C3D20, C3D20R, C3D10): hexahedra by default, tetrahedra of order 2."""
+    if element_type:
+        return element_type.upper() in ("C3D20", "C3D20R", "C3D10")
+    return elements != "tet" or order == 2
+
+
 def check_size(
-    est: Estimate, *, what: str, flag: str = "--force-size", available: float | None = None, force: bool = False
+    est: Estimate,
+    *,
+    what: str,
+    flag: str = "--force-size",
+    available: float | None = None,
+    force: bool = False,
+    hint: str = "use a smaller pattern",
 ) -> None:
     """Refuse a run whose estimate exceeds the limits, unless forced.
 
@@ -229,6 +337,8 @@ def check_size(
         Megabytes available (default :func:`available_megabytes`).
     force : bool
         Go ahead whatever the estimate.
+    hint : str
+        How to make the run smaller, for the message.
 
     Raises
     ------
@@ -249,5 +359,5 @@ def check_size(
     raise SizeError(
         f"{what} ({est.stitches:,} stitches) is estimated to take {format_duration(est.seconds)} and "
         f"{est.megabytes / 1024:.1f} GB, beyond the limits ({limits}); "
-        f"use a smaller pattern, or {flag} to run it anyway"
+        f"{hint}, or {flag} to run it anyway"
     )

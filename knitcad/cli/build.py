@@ -14,6 +14,7 @@ from .common import (
     executor_from,
     failed_report,
     gap_summary,
+    out_of_memory,
     params_from,
     pattern_from,
     refuse_oversize,
@@ -103,6 +104,10 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                 raise
             keep_failure(staged, exc, failed_report(model, pattern, params, progress.stage, exc))
             raise
+        except MemoryError as exc:  # a forced run (--force-size) that did not fit
+            failure = out_of_memory(progress.stage)
+            keep_failure(staged, failure, failed_report(model, pattern, params, progress.stage, failure))
+            raise failure from exc
     if not quiet:
         assert done.report is not None  # write_build_outputs wrote it
         print(

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from .. import parallel, sizing
 from .._types import Progress
-from ..errors import ParameterError, UsageError
+from ..errors import KnitcadError, ParameterError, UsageError
 from ..knit.pattern import Pattern, read_pattern_file, resolve_pattern
 from ..params import FabricParams
 from ..sizing import Stage
@@ -101,12 +101,30 @@ def check_workers(args: argparse.Namespace) -> None:
         )
 
 
-def refuse_oversize(args: argparse.Namespace, pattern: Pattern, stages: tuple[Stage, ...]) -> None:
-    """Refuse a run the size estimate says is too large, unless ``--force-size``."""
+def refuse_oversize(
+    args: argparse.Namespace,
+    pattern: Pattern,
+    stages: tuple[Stage, ...],
+    mesh: sizing.MeshEstimate | None = None,
+) -> None:
+    """Refuse a run the size estimate says is too large (with its mesh, if it makes one), unless ``--force-size``."""
     periodic = bool(getattr(args, "periodic", False))
     est = sizing.estimate(pattern.n_cols * pattern.n_rows, stages, periodic=periodic)
     what = f"{'periodic cell' if periodic else 'pattern'} {pattern.n_cols} x {pattern.n_rows}"
-    sizing.check_size(est, what=what, force=bool(getattr(args, "force_size", False)))
+    hint = "use a smaller pattern"
+    if mesh is not None:
+        est = sizing.with_mesh(est, mesh)
+        what += f" meshed into about {mesh.nodes:,.3g} nodes"
+        hint = "use a smaller pattern, a larger --element-size or fewer --around"
+    sizing.check_size(est, what=what, force=bool(getattr(args, "force_size", False)), hint=hint)
+
+
+def out_of_memory(stage: str | None) -> KnitcadError:
+    """The failure of a stage that ran out of memory (a run forced past its size estimate)."""
+    return KnitcadError(
+        f"out of memory in stage {stage or 'start'}: the run needed more memory than is available; "
+        "use a smaller pattern or mesh (the size estimate refuses what does not fit unless --force-size)"
+    )
 
 
 def executor_from(args: argparse.Namespace) -> Executor:

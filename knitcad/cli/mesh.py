@@ -10,8 +10,17 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import KnitcadError, ParameterError, UsageError
 from ..loads import FE_LOADS, check_load
-from ..sizing import Stage
-from .common import build_from, check_workers, executor_from, failed_report, params_from, pattern_from, refuse_oversize
+from ..sizing import Stage, is_quadratic, mesh_estimate
+from .common import (
+    build_from,
+    check_workers,
+    executor_from,
+    failed_report,
+    out_of_memory,
+    params_from,
+    pattern_from,
+    refuse_oversize,
+)
 from .progress import ProgressPrinter
 from .staging import StagedOutput, keep_failure
 
@@ -241,10 +250,19 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if args.run_ccx and shutil.which("ccx") is None:
         raise UsageError("--run-ccx: the CalculiX executable 'ccx' is not on PATH")
     check_workers(args)
-    stages = (Stage.RELAX, Stage.CENTRELINE_CHECKS) + (
-        (Stage.SOLIDS, Stage.STEP, Stage.MESH) if args.elements == "tet" else ()
+    stages = (Stage.RELAX, Stage.CENTRELINE_CHECKS) + ((Stage.SOLIDS, Stage.STEP) if args.elements == "tet" else ())
+    # The mesh counted from its own options (before: 2.6 GB and > 90 s for --element-size 0.001 on a 2 x 2,
+    # 942 GiB asked for at 1e-9, the estimate blind to --element-size and --around).
+    mesh = mesh_estimate(
+        pattern.n_cols * pattern.n_rows,
+        params.peirce_loop_length,
+        params.yarn_radius,
+        elements=opts.elements,
+        element_size=opts.element_size,
+        around=opts.around,
+        quadratic=is_quadratic(opts.elements, opts.element_type, opts.order),
     )
-    refuse_oversize(args, pattern, stages)
+    refuse_oversize(args, pattern, stages, mesh)
     progress = ProgressPrinter(err, quiet=quiet)
     t_start = time.perf_counter()
     from ..fea.pipeline import SolveStopped
@@ -277,6 +295,10 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                 raise
             keep_failure(staged, exc, failed_report(model, pattern, params, progress.stage, exc, sections))
             raise
+        except MemoryError as exc:  # a forced run (--force-size) that did not fit
+            failure = out_of_memory(progress.stage)
+            keep_failure(staged, failure, failed_report(model, pattern, params, progress.stage, failure, sections))
+            raise failure from exc
     if not quiet:
         for line in _summary(result, pattern.to_string()):
             print(line, file=out)

@@ -23,6 +23,37 @@ _GMSH_TET = {1: 4, 2: 11}
 _GMSH_TRI = {1: 2, 2: 9}
 
 
+def die_with_parent(parent: int) -> None:
+    """End this worker when the process that started it ends, however it ends (SIGKILL too).
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)``, then a check that the parent
+    did not die before that call. Elsewhere: a daemon thread that exits when
+    the parent pid changes (this process is reparented).
+    """
+    import signal
+    import threading
+
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        if libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl")
+    except (OSError, AttributeError):
+
+        def watch() -> None:
+            import time
+
+            while os.getppid() == parent:
+                time.sleep(0.5)
+            os._exit(1)
+
+        threading.Thread(target=watch, daemon=True).start()
+    if os.getppid() != parent:  # the parent died before the death signal was asked for
+        os._exit(1)
+
+
 def _set_stage(outdir: str, stage: str) -> None:
     with open(os.path.join(outdir, "stage"), "w") as f:
         f.write(stage)

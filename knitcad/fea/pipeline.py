@@ -259,7 +259,12 @@ def mesh_fabric(
         h = options.element_size if options.element_size is not None else R / 2
         order = 2 if options.resolved_element_type == "C3D10" else 1
         mesh = tet_mesh_step(
-            step_file(), element_size=h, order=order, course_names=[c.name for c in centrelines], yarn_radius=R
+            step_file(),
+            element_size=h,
+            order=order,
+            course_names=[c.name for c in centrelines],
+            yarn_radius=R,
+            work_dir=out,  # the run's (staging) folder: nothing of the worker's outside it
         )
         # Flat tet faces lie inside the tube by up to h^2 / 8R: close the gap plus both sags at the start.
         adjust = params.contact_gap + 2.0 * h * h / (8.0 * R) if order == 1 else None

@@ -206,7 +206,8 @@ def _signed_volumes(nodes: np.ndarray, tets: np.ndarray) -> np.ndarray:
 
 _WORKER_CODE = (
     "import json, sys\n"
-    "from knitcad.fea.gmsh_worker import gmsh_worker\n"
+    "from knitcad.fea.gmsh_worker import die_with_parent, gmsh_worker\n"
+    "die_with_parent(int(sys.argv[4]))\n"
     "gmsh_worker(sys.argv[1], sys.argv[2], json.loads(sys.argv[3]))\n"
 )
 
@@ -225,7 +226,7 @@ def _run_worker(step_path: str, outdir: str, opts: dict, timeout: float) -> None
     log_path = os.path.join(outdir, "worker.log")
     with open(log_path, "w") as log:
         proc = subprocess.Popen(
-            [sys.executable, "-c", _WORKER_CODE, step_path, outdir, json.dumps(opts)],
+            [sys.executable, "-c", _WORKER_CODE, step_path, outdir, json.dumps(opts), str(os.getpid())],
             stdin=subprocess.DEVNULL,
             stdout=log,
             stderr=subprocess.STDOUT,
@@ -277,6 +278,7 @@ def tet_mesh_step(
     threads: int = 1,
     min_size_factor: float = 0.25,
     curvature_points: int = 0,
+    work_dir: str | os.PathLike | None = None,
 ) -> TetMesh:
     """Tetrahedral mesh of every yarn solid in a STEP file.
 
@@ -303,6 +305,11 @@ def tet_mesh_step(
         ``Mesh.MeshSizeMin = min_size_factor * element_size``.
     curvature_points
         ``Mesh.MeshSizeFromCurvature`` (elements per 2 pi; 0 = off).
+    work_dir : path, optional
+        Where the worker's temporary folder (``.knitcad-gmsh-XXXX``, a few MB)
+        goes: the command line passes its staging folder, so that a run killed
+        outright leaves it where the next run removes it. Default: the system's
+        temporary directory.
 
     Raises
     ------
@@ -330,7 +337,7 @@ def tet_mesh_step(
         "min_size_factor": float(min_size_factor),
         "curvature_points": int(curvature_points),
     }
-    outdir = tempfile.mkdtemp(prefix="knitcad-gmsh-")
+    outdir = tempfile.mkdtemp(prefix=".knitcad-gmsh-", dir=None if work_dir is None else os.fspath(work_dir))
     try:
         _run_worker(str(step.resolve()), outdir, opts, float(timeout))
         with open(os.path.join(outdir, "meta.json")) as f:

@@ -64,8 +64,6 @@ class FolderLock:
     ----------
     path : path-like
         The folder.
-    what : str
-        Who is refused, for the message (``knitcad run``, ``knitcad sweep``).
 
     Raises
     ------
@@ -73,9 +71,8 @@ class FolderLock:
         (on entering) another process holds it.
     """
 
-    def __init__(self, path: str | os.PathLike[str], what: str = "knitcad run") -> None:
+    def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
-        self.what = what
         self._fd: int | None = None
 
     def __enter__(self) -> FolderLock:

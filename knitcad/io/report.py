@@ -535,7 +535,7 @@ def parse_report(text: str, source: str) -> dict[str, Any]:
         what = f"its format is {_show(found)}" if found is not None else "it names no format"
         raise refuse(f"{what}; expected {REPORT_FORMAT!r}")
     version = data.get("format_version")
-    if not _type_ok(version, INT):
+    if not isinstance(version, int) or not _type_ok(version, INT):
         raise refuse(f"format_version must be a whole number, got {_show(version)}")
     if not 1 <= version <= REPORT_FORMAT_VERSION:
         raise UsageError(

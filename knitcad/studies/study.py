@@ -50,7 +50,18 @@ from ..errors import ParameterError, PatternError, StudyError, UsageError
 from ..input_files import MAX_STUDY_FILE_BYTES, read_input
 from ..knit.pattern import Pattern, read_pattern_file, resolve_pattern
 from ..params import FabricParams
-from ..sizing import SizeError, Stage, available_megabytes, check_size, check_study_cases, estimate
+from ..sizing import (
+    MeshEstimate,
+    SizeError,
+    Stage,
+    available_megabytes,
+    check_size,
+    check_study_cases,
+    estimate,
+    is_quadratic,
+    mesh_estimate,
+    with_mesh,
+)
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -498,6 +509,26 @@ def _cases(chk: _Checker, data: Mapping[str, Any]) -> list[dict[str, Any]]:
     return [base]
 
 
+def _mesh_estimate(pattern: Pattern, params: FabricParams, options: Mapping[str, Any]) -> MeshEstimate:
+    """A case's mesh counted from ``[outputs.mesh]`` (element size, elements around, the element family)."""
+    elements = str(options.get("elements", "hex"))
+    element_type = options.get("element_type")
+    order = options.get("order", 1)
+    size = options.get("element_size")
+    around = options.get("around", 8)
+    return mesh_estimate(
+        pattern.n_cols * pattern.n_rows,
+        params.peirce_loop_length,
+        params.yarn_radius,
+        elements=elements,
+        element_size=float(size) if isinstance(size, (int, float)) and not isinstance(size, bool) else None,
+        around=int(around) if isinstance(around, int) and not isinstance(around, bool) else 8,
+        quadratic=is_quadratic(
+            elements, element_type if isinstance(element_type, str) else None, order if order in (1, 2) else 1
+        ),
+    )
+
+
 def count_cases(data: Mapping[str, Any]) -> int:
     """How many cases a study's table makes, counted before any is built (values not checked)."""
     grid, listed = data.get("grid"), data.get("case")
@@ -565,7 +596,7 @@ def load_study(
     cases: list[Case] = []
     seen: dict[tuple[str, tuple[float, ...]], str] = {}
     available = available_megabytes()  # once: a grid of thousands of cases read /proc/meminfo for each
-    stages = outputs.stages()
+    stages = outputs.build_outputs.stages()  # the mesh is counted from its own options (with_mesh)
     total_seconds = 0.0
     for n, (m, w, label) in enumerate(zip(merged, written, labels, strict=True), start=1):
         if any(isinstance(v, _Bad) for v in m.values()):
@@ -579,11 +610,14 @@ def load_study(
             chk.add(label, _key_of(msg), _in_keys(msg))
             continue
         est = estimate(pattern.n_cols * pattern.n_rows, stages)
+        what = f"pattern {pattern.n_cols} x {pattern.n_rows}"
+        if outputs.mesh is not None:
+            mesh = _mesh_estimate(pattern, params, outputs.mesh_options)
+            est = with_mesh(est, mesh)
+            what += f" meshed into about {mesh.nodes:,.3g} nodes"
         if not force_size:
             try:
-                check_size(
-                    est, what=f"pattern {pattern.n_cols} x {pattern.n_rows}", flag="--force-size", available=available
-                )
+                check_size(est, what=what, flag="--force-size", available=available)
             except SizeError as exc:
                 chk.add(label, "pattern", _one_line(exc))
                 continue
