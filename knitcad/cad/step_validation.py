@@ -23,7 +23,8 @@ from .._types import FloatArray, Progress
 from ..errors import CadError
 from ..geometry.centreline import course_name
 from ..geometry.periodic import PeriodicBox, Periods
-from ..params import DEFAULT_TOLERANCES, Tolerances
+from ..knit.pattern import Pattern, Stitch
+from ..params import DEFAULT_TOLERANCES, FabricParams, Tolerances
 from . import _occ
 from .files import read_step
 from .pairs import PairRecord, judge_pair
@@ -249,6 +250,78 @@ def _check_cell(
     return _CellCheck(box, len(faces), worst, failures)
 
 
+#: How far a cap may lie from where the pattern and parameters put it (x = 0 and n W, y = j C), in R;
+#: and how far the radius measured from a cap may be from R, relative. knitcad writes both exactly
+#: (to the 1e-7 mm of its STEP coordinates).
+LAYOUT_TOLERANCE = 1e-3
+#: A head whose centre lies within this of z = 0 (in R) says nothing of its side.
+HEAD_SIDE_MARGIN = 0.25
+
+
+def _layout_failures(
+    shapes: Sequence[TopoDS_Shape], labels: Sequence[str], pattern: Pattern, params: FabricParams
+) -> list[str]:
+    """Compare a free fabric's solids with the pattern and parameters given.
+
+    Per course j: its two end caps lie on x = 0 and x = n W with their centres at
+    y = j C (``docs/geometry.md``: a course ends on the column boundary at its
+    sinker, and every course is exactly C above the last), and their area is pi R^2.
+    Per stitch (i, j): the yarn crosses x = (i + 1/2) W once, at the head of
+    (i, j), which lies behind (z < 0) when the stitch pulled through it,
+    (i, j + 1) (the top row: its own kind), is knit, and in front when purl.
+    """
+    n, W, C, R = pattern.n_cols, params.wale_spacing, params.course_spacing, params.yarn_radius
+    tol = LAYOUT_TOLERANCE * R
+    out: list[str] = []
+    for j, (shape, label) in enumerate(zip(shapes, labels)):
+        caps = [f for f in _occ.planar_face_records(shape) if abs(abs(f.normal[0]) - 1.0) < 1e-9]
+        if len(caps) != 2:
+            out.append(f"{label}: {len(caps)} planar faces normal to X, not the two end caps of a course")
+            continue
+        lo, hi = sorted(caps, key=lambda f: float(f.centroid[0]))
+        ends = (float(lo.centroid[0]), float(hi.centroid[0]))
+        if abs(ends[0]) > tol or abs(ends[1] - n * W) > tol:
+            out.append(
+                f"{label} ends at x = {ends[0]:.6g} and {ends[1]:.6g} mm, but the pattern's {n} column"
+                f"{'s' if n != 1 else ''} at --wale-spacing {W:g} end at x = 0 and {n * W:.6g}: give the "
+                "--pattern and --wale-spacing the file was built with"
+            )
+        ys = (float(lo.centroid[1]), float(hi.centroid[1]))
+        if max(abs(y - j * C) for y in ys) > tol:
+            out.append(
+                f"{label} ends at y = {ys[0]:.6g} mm, but course {j} at --course-spacing {C:g} is at y = "
+                f"{j * C:.6g}: give the --course-spacing the file was built with"
+            )
+        radius = math.sqrt(0.5 * (lo.area + hi.area) / math.pi)
+        if abs(radius / R - 1.0) > LAYOUT_TOLERANCE:
+            out.append(
+                f"{label}: its end caps are of radius {radius:.6g} mm, not --yarn-radius {R:g}: give the "
+                "--yarn-radius the file was built with"
+            )
+        for i in range(n):
+            centre = _occ.section_centre(shape, np.array([(i + 0.5) * W, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
+            if centre is None:
+                out.append(f"{label}: no yarn at the centre of stitch {i + 1} (x = {(i + 0.5) * W:.6g} mm)")
+                continue
+            above = pattern.rows[j + 1][i] if j + 1 < pattern.n_rows else pattern.rows[j][i]
+            z = float(centre[2])
+            if abs(z) < HEAD_SIDE_MARGIN * R:
+                continue
+            if (z < 0) != (above is Stitch.KNIT):
+                side, seen = ("in front", "purl") if z > 0 else ("behind", "knit")
+                where = (
+                    f"row {j + 2}, column {i + 1} (pulled through it)"
+                    if j + 1 < pattern.n_rows
+                    else f"row {j + 1}, column {i + 1} (its own: the top row)"
+                )
+                out.append(
+                    f"{label}, stitch {i + 1}: its head lies {side} (z = {z:+.3g} mm), as under a {seen} stitch, "
+                    f"but pattern {pattern.to_string()!r} has a {above.name.lower()} stitch at {where}: the file "
+                    "holds another pattern"
+                )
+    return out
+
+
 def _pair_jobs(boxes: Sequence[FloatArray]) -> list[tuple[int, int]]:
     """(i, j), i < j: the solids whose bounding boxes overlap."""
     n = len(boxes)
@@ -263,6 +336,8 @@ def validate_step_file(
     radius: float | None = None,
     progress: Progress | None = None,
     periods: Periods | None = None,
+    pattern: Pattern | None = None,
+    params: FabricParams | None = None,
 ) -> StepValidationReport:
     """Check that ``path`` holds ``n_courses`` valid, closed, non-overlapping solids.
 
@@ -287,6 +362,13 @@ def validate_step_file(
     its box cannot overlap the neighbouring cells' solids (their boxes
     share only faces), so the booleans run within the cell.
 
+    With ``pattern`` and ``params`` (a free fabric), the solids are also
+    compared with them (:func:`_layout_failures`): each course's end caps on
+    x = 0 and x = n W at y = j C, of radius R, and at the centre of every stitch
+    the head on the side its pattern puts it; a file of another pattern, width,
+    spacing or radius fails, naming what differs (before, only the course count
+    was compared).
+
     Raises :class:`StepReadError` (a :class:`~knitcad.errors.CadError`)
     when the file is missing, not STEP or unreadable (from :func:`read_step`);
     every other problem is a failure in the report.
@@ -297,6 +379,7 @@ def validate_step_file(
     except CadError as exc:
         raise StepReadError(str(exc)) from exc
     failures: list[str] = []
+    layout: list[str] = []
     notes: list[str] = []
     periodic = periods is not None
     cell: _CellCheck | None = None
@@ -359,6 +442,13 @@ def validate_step_file(
         if not failures and periods is not None:
             cell = _check_cell([e[1] for e in entries], labels, boxes, periods, radius if radius is not None else 1.0)
             failures += cell.failures
+        elif not failures and pattern is not None and params is not None:
+            # A comparison, not a validity check: the booleans run whatever it finds.
+            if progress is not None:
+                progress("layout", 0, 1)
+            layout = _layout_failures([e[1] for e in entries], labels, pattern, params)
+            if progress is not None:
+                progress("layout", 1, 1)
         todo = [] if failures else _pair_jobs(boxes)
         if failures:
             notes.append("pairwise interference check skipped: fix the failures above first")
@@ -390,6 +480,7 @@ def validate_step_file(
                 failures.append(rec.failure(tolerances.common_volume, smaller="solid"))
             if progress is not None:
                 progress("interference", k + 1, len(todo))
+    failures += layout
     return StepValidationReport(
         path=str(path),
         expected_solids=n_courses,

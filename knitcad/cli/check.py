@@ -28,9 +28,10 @@ def register(sub: Any, shared: SharedOptions) -> None:
         help="check a STEP file: one valid closed solid per course, no interference",
         description="Read FILE.step and check that it holds one valid, closed solid per course of "
         "the pattern (named course_00, course_01, ... if named), then run a boolean "
-        "common between every two solids whose bounding boxes overlap. Prints a table; "
-        "exits 1 if anything fails. The geometry comes from the file; the radius sets the "
-        "overlap depth criterion, and with --periodic the pattern and spacings give the periods.",
+        "common between every two solids whose bounding boxes overlap. The solids are compared with the "
+        "pattern and parameters given: each course's end caps on x = 0 and x = n W at y = j C, of radius R, and "
+        "every stitch's head on the side its pattern puts it (with --periodic: the cut planes a period apart). "
+        "Prints a table; exits 1 if anything fails, naming what differs.",
     )
     c.add_argument("file", metavar="FILE.step", help="the STEP file to check")
     c.add_argument(
@@ -73,6 +74,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             periods=Periods(pattern.n_cols * params.wale_spacing, pattern.n_rows * params.course_spacing)
             if args.periodic
             else None,
+            pattern=pattern,
+            params=params,
         )
     except StepReadError as exc:  # the file could not be read as STEP at all
         raise UsageError(str(exc)) from None

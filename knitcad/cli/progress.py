@@ -20,6 +20,7 @@ STAGE_LABELS = {
     "mesh": "mesh",
     "calculix": "calculix",
     "preview": "preview",
+    "layout": "layout: ends, radius, stitches",
 }
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from knitcad.cli import main
 
 
@@ -49,3 +51,22 @@ def test_check_truncated_step(tmp_path, capsys, error_line):
     code = main(["check", str(p), "--pattern", "paper", "--quiet"])
     assert code == 2
     error_line(capsys.readouterr().err)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--pattern", "jersey:4x4"], "its head lies in front"),
+        (["--pattern", "pkpp;pppk;pkpp;kpkp"], "the file holds another pattern"),
+        (["--pattern", "paper", "-R", "0.6"], "end caps are of radius 0.75 mm, not --yarn-radius 0.6"),
+        (["--pattern", "paper", "-W", "20"], "end at x = 0 and 80"),
+        (["--pattern", "paper", "-C", "13"], "at --course-spacing 13 is at y = 13"),
+        (["--pattern", "kpkpk;pkpkp;kpkpk;pkpkp"], "the pattern's 5 columns"),
+    ],
+    ids=["other-pattern", "rows-swapped", "radius", "wale-spacing", "course-spacing", "width"],
+)
+def test_check_names_a_file_of_other_pattern_or_parameters(built, argv, words, capsys, error_line) -> None:
+    """Before: only the course count was compared (a 2 x 2 kp;pk file passed as kk;kk, and with -R 0.5)."""
+    assert main(["check", str(built.out / "fabric.step"), *argv, "--quiet"]) == 1
+    line = error_line(capsys.readouterr().err)
+    assert words in line, line

@@ -18,6 +18,7 @@ from .cuts import (
     edge_points,
     inside,
     planar_face_records,
+    section_centre,
     split_by_planes,
     translated,
 )
@@ -77,6 +78,7 @@ __all__ = [
     "planar_faces",
     "quiet_occt",
     "rough_bounding_box",
+    "section_centre",
     "self_interference_faults",
     "shape_from_bytes",
     "shape_to_bytes",

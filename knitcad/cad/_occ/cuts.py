@@ -107,6 +107,29 @@ def planar_face_records(shape: TopoDS_Shape, eps: float = GPROP_EPS) -> list[Pla
     return out
 
 
+def section_centre(shape: TopoDS_Shape, point: FloatArray, normal: FloatArray) -> FloatArray | None:
+    """The centre of ``shape``'s section by a plane (the centroid of the section's edges), or None if it misses.
+
+    For a tube cut across, the section is about an ellipse: the centroid of its
+    boundary is the centre of the yarn where it crosses the plane.
+    """
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Section
+
+    plane = gp_Pln(gp_point(point), gp_Dir(*map(float, normal)))
+    try:
+        section = BRepAlgoAPI_Section(shape, plane, True)
+    except Standard_Failure as exc:
+        raise CadError(f"plane section failed: {exc}") from exc
+    if not section.IsDone():
+        raise CadError("plane section failed")
+    props = GProp_GProps()
+    BRepGProp.LinearProperties_s(section.Shape(), props)
+    if props.Mass() <= 0.0:
+        return None
+    c = props.CentreOfMass()
+    return np.array([c.X(), c.Y(), c.Z()])
+
+
 def edge_points(shape: TopoDS_Shape, per_edge: int = 32) -> FloatArray:
     """Points along every edge of ``shape``, ``per_edge`` each at equal parameter steps: (m, 3) float."""
     pts = []
