@@ -205,9 +205,11 @@ class Tolerances:
         (``overlap_depth``), so a deviation alone can never fail it, and 6 %
         of the default contact gap per surface (3e-4 mm of 0.005 mm); the
         solid's volume then matches pi R^2 L to about 6e-5. The interference
-        certificate keeps it in its clearance 2 (R + tol). Each tenfold
-        tightening costs about 1.8 times the spans, and so the file size
-        (jersey 16 x 16: 21 MB of STEP at 4e-4 R, 25 MB at 1e-4 R).
+        certificate keeps it in its clearance 2 (R + tol). Every face has at
+        least the 5 spans OpenCascade's default integration rule needs
+        (:mod:`knitcad.geometry.tube`), which meet this tolerance on every
+        segment of jersey 16 x 16 (28.3 MB of STEP; 20.7 MB when faces had the
+        fewest spans within it, 1 to 4).
     tessellation : float
         Chordal deflection of the triangle meshes written as glb, as a
         fraction of R: the distance BRepMesh lets a triangle stray from the

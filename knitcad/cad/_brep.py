@@ -3,13 +3,18 @@
 Topology of a course of s Bezier segments (no sewing, no tolerance guessing):
 
 * s faces, one ``Geom_BSplineSurface`` (degree 3 x 3, rational in u) each,
-  FORWARD (du x dv points outward for the (N, B) circle orientation);
-* s + 1 section circles, each one closed edge with one vertex, its 3D curve
-  the boundary pole row shared by the two neighbouring patches, its pcurves
-  the lines v = 1 on face k and v = 0 on face k + 1 (exact);
-* s seam edges (u = 0 of each face), pcurves u = 1 and u = 0;
+  FORWARD (du x dv points outward for the (N, B) circle orientation); every
+  other face's circle is turned half a turn (u = 0 on -N,
+  :attr:`~knitcad.geometry.tube.TubePatch.turned`);
+* s + 1 section circles, each two edges (u from 0 to 1/2, N to -N, and back)
+  with a vertex on N and one on -N, their 3D curves the halves of the circle
+  both neighbouring patches share (:attr:`~knitcad.geometry.tube.Tube.circles`),
+  their pcurves the lines v = 1 on face k and v = 0 on face k + 1, shifted by
+  half a turn on a turned face (exact);
+* s seam edges (u = 0 of each face: through the circles' vertices on N, or on
+  -N for a turned face), pcurves u = 1 and u = 0;
 * two planar caps bounded by the end circles, whose pcurves on the plane are
-  the exact circle in 2D.
+  the exact half circles in 2D.
 
 Every kernel call of the construction is here; :mod:`knitcad.cad.solids`
 checks the result.
@@ -41,7 +46,17 @@ from OCP.TopoDS import (
 
 from .._types import FloatArray
 from ..errors import CadError
-from ..geometry.tube import CIRCLE_KNOTS, CIRCLE_MULTS, CIRCLE_POLES, CIRCLE_WEIGHTS, Tube, TubePatch
+from ..geometry.tube import (
+    CIRCLE_KNOTS,
+    CIRCLE_MULTS,
+    CIRCLE_POLES,
+    CIRCLE_WEIGHTS,
+    HALF_KNOTS,
+    HALF_MULTS,
+    HALF_ROWS,
+    Tube,
+    TubePatch,
+)
 
 #: Tolerance of every edge, vertex and face built (model units): the shared
 #: edges are exact, so this is OCCT's confusion, far below any gap.
@@ -88,11 +103,17 @@ def patch_surface(patch: TubePatch) -> Geom_BSplineSurface:
     return Geom_BSplineSurface(P, W, _U_KNOTS, vk, _U_MULTS, vm, 3, 3)
 
 
-def _circle_curve(row: FloatArray) -> Geom_BSplineCurve:
-    A = TColgp_Array1OfPnt(1, row.shape[0])
-    for i, (x, y, z) in enumerate(row.tolist()):
+#: The weights of a half circle's six poles (the circle's, with the joint on -N of weight 1).
+HALF_WEIGHTS = np.array([CIRCLE_WEIGHTS[i] if i < 10 else 1.0 for i in HALF_ROWS[0]])
+
+
+def _half_circle(points: FloatArray, half: int) -> Geom_BSplineCurve:
+    """Half ``half`` (0: N to -N, 1: -N to N) of a section circle, from its 11 points (:attr:`Tube.circles`)."""
+    rows = points[list(HALF_ROWS[half])]
+    A = TColgp_Array1OfPnt(1, rows.shape[0])
+    for i, (x, y, z) in enumerate(rows.tolist()):
         A.SetValue(i + 1, gp_Pnt(x, y, z))
-    return Geom_BSplineCurve(A, _U_WEIGHTS, _U_KNOTS, _U_MULTS, 3)
+    return Geom_BSplineCurve(A, _reals(HALF_WEIGHTS), _reals(np.array(HALF_KNOTS[half])), _ints(list(HALF_MULTS)), 3)
 
 
 def _seam_curve(column: FloatArray) -> Geom_BSplineCurve:
@@ -103,12 +124,15 @@ def _seam_curve(column: FloatArray) -> Geom_BSplineCurve:
     return Geom_BSplineCurve(A, vk, vm, 3)
 
 
-def _circle_on_plane(radius: float, mirrored: bool) -> Geom2d_BSplineCurve:
+def _circle_on_plane(radius: float, mirrored: bool, half: int) -> Geom2d_BSplineCurve:
+    """Half ``half`` of a section circle in its cap's plane (x along N; y along B, or -B when ``mirrored``)."""
     A = TColgp_Array1OfPnt2d(1, CIRCLE_POLES.shape[0])
     sign = -1.0 if mirrored else 1.0
     for i, (a, b) in enumerate(CIRCLE_POLES.tolist()):
         A.SetValue(i + 1, gp_Pnt2d(radius * a, sign * radius * b))
-    return Geom2d_BSplineCurve(A, _U_WEIGHTS, _U_KNOTS, _U_MULTS, 3)
+    curve = Geom2d_BSplineCurve(A, _U_WEIGHTS, _U_KNOTS, _U_MULTS, 3)
+    curve.Segment(*HALF_KNOTS[half][::2])
+    return curve
 
 
 def _line(x0: float, y0: float, dx: float, dy: float) -> Geom2d_Line:
@@ -116,6 +140,15 @@ def _line(x0: float, y0: float, dx: float, dy: float) -> Geom2d_Line:
 
 
 _BOTTOM, _TOP, _RIGHT, _LEFT = _line(0, 0, 1, 0), _line(0, 1, 1, 0), _line(1, 0, 0, 1), _line(0, 0, 0, 1)
+#: A half circle's pcurve on a face: its edge parameter t is u, or u + 1/2 turned (u - 1/2 for the second half).
+_SHIFTED = {(v, h): _line(0.5 if h == 0 else -0.5, float(v), 1, 0) for v in (0, 1) for h in (0, 1)}
+
+
+def _circle_pcurve(v: int, half: int, turned: bool) -> Geom2d_Line:
+    """The pcurve of half ``half`` of the circle at v = ``v`` of a face (turned or not)."""
+    if not turned:
+        return _TOP if v else _BOTTOM
+    return _SHIFTED[(v, half)]
 
 
 @dataclass(frozen=True)
@@ -128,8 +161,9 @@ class TubeSolid:
         The closed solid.
     faces : list of TopoDS_Face
         The tube faces, one per Bezier segment.
-    circles : list of TopoDS_Edge
-        The section circles, s + 1 (the first and last bound the caps).
+    circles : list of (TopoDS_Edge, TopoDS_Edge)
+        The section circles, s + 1 (the first and last bound the caps), each its
+        two halves: N to -N, then -N to N.
     tube : Tube
         The geometry it was built from.
     radius : float
@@ -138,7 +172,7 @@ class TubeSolid:
 
     solid: TopoDS_Solid
     faces: list[TopoDS_Face]
-    circles: list[TopoDS_Edge]
+    circles: list[tuple[TopoDS_Edge, TopoDS_Edge]]
     tube: Tube
     radius: float
 
@@ -147,23 +181,27 @@ class TubeSolid:
         """Recover the faces and circles of a solid :func:`tube_solid` built (or a BinTools copy of one).
 
         The shell holds the s tube faces in order, then the caps; each tube
-        face's wire runs circle k, seam, circle k + 1, seam (the order they
-        were added in, which serialisation keeps).
+        face's wire runs circle k (its two halves, from the face's u = 0), the
+        seam, circle k + 1 backwards, the seam backwards (the order they were
+        added in, which serialisation keeps).
         """
         s = len(tube.patches)
         shells = list(_children(solid))
         found = [TopoDS.Face_s(f) for f in _children(shells[0])] if len(shells) == 1 else []
         if len(found) != s + 2:
             raise CadError(f"not a tube solid of {s} faces: found {len(found)} faces")
-        circles: list[TopoDS_Edge] = []
-        for k, face in enumerate(found[:s]):
-            # The wire holds circle k + 1 reversed; keep every circle FORWARD, as built.
+        circles: list[tuple[TopoDS_Edge, TopoDS_Edge]] = []
+        for k, (face, patch) in enumerate(zip(found[:s], tube.patches)):
+            # Every circle FORWARD, as built; a turned face meets each circle's second half first.
             edges = [TopoDS.Edge_s(e.Oriented(TopAbs_FORWARD)) for w in _children(face) for e in _children(w)]
-            if len(edges) != 4:
-                raise CadError(f"tube face {k} has {len(edges)} edges, not 4")
+            if len(edges) != 6:
+                raise CadError(f"tube face {k} has {len(edges)} edges, not 6")
+            bottom, top = (edges[0], edges[1]), (edges[4], edges[3])
+            if patch.turned:
+                bottom, top = bottom[::-1], top[::-1]
             if k == 0:
-                circles.append(edges[0])
-            circles.append(edges[2])
+                circles.append(bottom)
+            circles.append(top)
         return cls(TopoDS.Solid_s(solid), found[:s], circles, tube, float(radius))
 
 
@@ -177,22 +215,30 @@ def _children(shape: TopoDS_Shape) -> list[TopoDS_Shape]:
 
 
 def _disk(
-    edge: TopoDS_Edge, centre: FloatArray, frame: FloatArray, radius: float, sign: float, pcurve: bool = True
+    circle: tuple[TopoDS_Edge, TopoDS_Edge],
+    centre: FloatArray,
+    frame: FloatArray,
+    radius: float,
+    sign: float,
+    pcurve: bool = True,
 ) -> TopoDS_Face:
-    """A planar face bounded by a section circle; ``sign`` -1: normal -T (start cap), +1: +T (end cap).
+    """A planar face bounded by a section circle (its two halves); ``sign`` -1: normal -T (start cap), +1: +T (end cap).
 
-    ``pcurve``: give the edge its exact curve on the plane (else the kernel
-    projects it when it needs one, and the shared edge is left unchanged).
+    ``pcurve``: give the edges their exact curves on the plane (else the kernel
+    projects them when it needs one, and the shared edges are left unchanged).
     """
     T, N = frame[0], frame[1]
     axis = gp_Ax3(gp_Pnt(*map(float, centre)), gp_Dir(*map(float, sign * T)), gp_Dir(*map(float, N)))
     face = TopoDS_Face()
     _BUILDER.MakeFace(face, Geom_Plane(axis), BUILD_TOLERANCE)
     if pcurve:
-        _BUILDER.UpdateEdge(edge, _circle_on_plane(radius, sign < 0), face, BUILD_TOLERANCE)
+        for half, edge in enumerate(circle):
+            _BUILDER.UpdateEdge(edge, _circle_on_plane(radius, sign < 0, half), face, BUILD_TOLERANCE)
     wire = TopoDS_Wire()
     _BUILDER.MakeWire(wire)
-    _BUILDER.Add(wire, edge if sign > 0 else edge.Reversed())  # the circle runs N -> B: counter-clockwise seen from +T
+    # The circle runs N -> B: counter-clockwise seen from +T.
+    for edge in circle if sign > 0 else [e.Reversed() for e in circle[::-1]]:
+        _BUILDER.Add(wire, edge)
     wire.Closed(True)
     _BUILDER.Add(face, wire)
     return face
@@ -226,36 +272,45 @@ def tube_solid(tube: Tube, radius: float) -> TubeSolid:
         The solid and its faces and circles.
     """
     patches = tube.patches
-    rows = [patches[0].poles[:, 0]] + [p.poles[:, -1] for p in patches]
-    vertices, circles = [], []
-    for row in rows:
-        v = TopoDS_Vertex()
-        _BUILDER.MakeVertex(v, gp_Pnt(*map(float, row[0])), BUILD_TOLERANCE)
-        e = TopoDS_Edge()
-        _BUILDER.MakeEdge(e, _circle_curve(row), BUILD_TOLERANCE)
-        _BUILDER.Add(e, v.Oriented(TopAbs_FORWARD))
-        _BUILDER.Add(e, v.Oriented(TopAbs_REVERSED))
-        _BUILDER.Range(e, 0.0, 1.0)
-        e.Closed(True)
-        vertices.append(v)
-        circles.append(e)
+    on_n, on_minus_n, circles = [], [], []
+    for points in tube.circles:
+        ends = []
+        for p in (points[0], points[10]):
+            v = TopoDS_Vertex()
+            _BUILDER.MakeVertex(v, gp_Pnt(*map(float, p)), BUILD_TOLERANCE)
+            ends.append(v)
+        halves = []
+        for half, (start, end) in enumerate(((ends[0], ends[1]), (ends[1], ends[0]))):
+            e = TopoDS_Edge()
+            _BUILDER.MakeEdge(e, _half_circle(points, half), BUILD_TOLERANCE)
+            _BUILDER.Add(e, start.Oriented(TopAbs_FORWARD))
+            _BUILDER.Add(e, end.Oriented(TopAbs_REVERSED))
+            _BUILDER.Range(e, *HALF_KNOTS[half][::2])
+            halves.append(e)
+        on_n.append(ends[0])
+        on_minus_n.append(ends[1])
+        circles.append((halves[0], halves[1]))
     faces = []
     for k, patch in enumerate(patches):
         face = TopoDS_Face()
         _BUILDER.MakeFace(face, patch_surface(patch), BUILD_TOLERANCE)
+        starts = on_minus_n if patch.turned else on_n
         seam = TopoDS_Edge()
         _BUILDER.MakeEdge(seam, _seam_curve(patch.poles[0]), BUILD_TOLERANCE)
-        _BUILDER.Add(seam, vertices[k].Oriented(TopAbs_FORWARD))
-        _BUILDER.Add(seam, vertices[k + 1].Oriented(TopAbs_REVERSED))
+        _BUILDER.Add(seam, starts[k].Oriented(TopAbs_FORWARD))
+        _BUILDER.Add(seam, starts[k + 1].Oriented(TopAbs_REVERSED))
         _BUILDER.Range(seam, 0.0, 1.0)
         _BUILDER.UpdateEdge(seam, _RIGHT, _LEFT, face, BUILD_TOLERANCE)
-        _BUILDER.UpdateEdge(circles[k], _BOTTOM, face, BUILD_TOLERANCE)
-        _BUILDER.UpdateEdge(circles[k + 1], _TOP, face, BUILD_TOLERANCE)
-        # The face's boundary in (u, v), counter-clockwise: circle k, seam at
-        # u = 1, circle k + 1 backwards, seam at u = 0 backwards.
+        for v, circle in ((0, circles[k]), (1, circles[k + 1])):
+            for half, edge in enumerate(circle):
+                _BUILDER.UpdateEdge(edge, _circle_pcurve(v, half, patch.turned), face, BUILD_TOLERANCE)
+        # The face's boundary in (u, v), counter-clockwise: circle k from u = 0 (its second half
+        # first on a turned face), the seam at u = 1, circle k + 1 backwards, the seam at u = 0 backwards.
+        bottom = circles[k][::-1] if patch.turned else circles[k]
+        top = circles[k + 1][::-1] if patch.turned else circles[k + 1]
         wire = TopoDS_Wire()
         _BUILDER.MakeWire(wire)
-        for edge in (circles[k], seam, circles[k + 1].Reversed(), seam.Reversed()):
+        for edge in (bottom[0], bottom[1], seam, top[1].Reversed(), top[0].Reversed(), seam.Reversed()):
             _BUILDER.Add(wire, edge)
         wire.Closed(True)
         _BUILDER.Add(face, wire)

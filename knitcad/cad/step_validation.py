@@ -39,6 +39,9 @@ __all__ = ["PERIOD_EXTENT", "SolidCheck", "StepReadError", "StepValidationReport
 #: kernel's bounding boxes add the shape tolerance (1e-7 mm) each side.
 PERIOD_EXTENT = 1e-4
 
+#: Chordal deflection (in R) of the triangulation a periodic cell's extent is measured on.
+MESH_EXTENT_DEFLECTION = 0.01
+
 #: A periodic cell's piece names (:func:`knitcad.solve.periodic_box.piece_name`): the course, then where from.
 _PIECE = re.compile(r"^course_(\d+)(_from_above|_from_below)?(_p\d+)?$")
 
@@ -440,7 +443,11 @@ def validate_step_file(
             except CadError as exc:
                 failures.append(f"{label}: {exc}")
         if not failures and periods is not None:
-            cell = _check_cell([e[1] for e in entries], labels, boxes, periods, radius if radius is not None else 1.0)
+            r = radius if radius is not None else 1.0
+            # The pieces' extent from their triangulation: the faces' own boxes span their parameter
+            # rectangles, past a cut plane that crosses a tube obliquely.
+            extents = [_occ.mesh_extent(e[1], MESH_EXTENT_DEFLECTION * r) for e in entries]
+            cell = _check_cell([e[1] for e in entries], labels, extents, periods, r)
             failures += cell.failures
         elif not failures and pattern is not None and params is not None:
             # A comparison, not a validity check: the booleans run whatever it finds.

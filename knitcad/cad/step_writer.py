@@ -11,9 +11,10 @@ vertices all reference the surface's own points.
 
 Per course: one PRODUCT named ``course_NN``, an ADVANCED_BREP_SHAPE_REPRESENTATION
 of a MANIFOLD_SOLID_BREP whose CLOSED_SHELL holds one ADVANCED_FACE per
-Bezier segment (a rational B_SPLINE_SURFACE, degree 3 x 3), the shared
-section circles (rational B_SPLINE_CURVE, one VERTEX each), one seam per
-face, and two PLANE caps; its colour as a STYLED_ITEM. Reals are written
+Bezier segment (a rational B_SPLINE_SURFACE, degree 3 x 3; every other one's
+circle turned half a turn, :mod:`knitcad.geometry.tube`), the shared section
+circles (each two rational B_SPLINE_CURVE halves between a VERTEX on N and
+one on -N), one seam per face, and two PLANE caps; its colour as a STYLED_ITEM. Reals are written
 with :data:`DIGITS` decimals and always a decimal point (ISO 10303-21).
 """
 
@@ -26,12 +27,18 @@ from typing import TextIO
 import numpy as np
 
 from .._types import FloatArray
-from ..geometry.tube import CIRCLE_WEIGHTS, Tube
+from ..geometry.tube import CIRCLE_WEIGHTS, HALF_KNOTS, HALF_MULTS, HALF_ROWS, TURNED_ROWS, Tube
 from ..io.palette import RGB
 
 #: Decimals of every coordinate written: 1e-7 mm, far below the surface tolerance.
 DIGITS = 7
-_U_KNOTS = "(4,2,2,2,4),(0.,0.25,0.5,0.75,1.)"
+#: The two half circles' knots (multiplicities, values), as the circle's own.
+_HALF_KNOTS = tuple(
+    "(" + ",".join(map(str, HALF_MULTS)) + "),(" + ",".join(f"{k:.4f}".rstrip("0") for k in ks) + ")"
+    for ks in HALF_KNOTS
+)
+#: A half circle's pole weights: the circle's, the joint on -N of weight 1.
+HALF_WEIGHTS = np.array([CIRCLE_WEIGHTS[i] if i < 10 else 1.0 for i in HALF_ROWS[0]])
 
 
 class _Entities:
@@ -71,41 +78,54 @@ def _refs(ids: Sequence[int]) -> str:
 
 
 def _course(o: _Entities, name: str, tube: Tube, rgb: RGB, context: int, origin: int, font: int, pc: int,
-            pdc: int, weights: str) -> int:  # fmt: skip
+            pdc: int, half_weights: str) -> int:  # fmt: skip
     """Write one course; return its PRODUCT's id."""
     patches = tube.patches
-    # Pole ids: grid[k] (10, n_k + 3); row 9 is row 0 (closed circle), column 0 of
-    # face k is the last column of face k - 1.
+    # Every section circle's 11 points once (its 10 poles, row 9 = row 0, and the point on -N);
+    # a patch's boundary rows reference them (a turned patch in TURNED_ROWS order), its
+    # interior columns are its own points (row 9 = row 0: closed).
+    circle_ids = []
+    for points in tube.circles:
+        ids = o.points(np.concatenate([points[:9], points[10:]]))
+        circle_ids.append(np.array(ids[:9] + [ids[0], ids[9]], dtype=np.int64))
+    turned_rows = np.array(TURNED_ROWS)
     grids = []
-    previous = None
-    for p in patches:
+    for k, p in enumerate(patches):
         nv = p.poles.shape[1]
+        rows = turned_rows if p.turned else np.arange(10)
         grid = np.empty((10, nv), dtype=np.int64)
-        grid[:9, 0] = o.points(p.poles[:9, 0]) if previous is None else previous
-        grid[:9, 1:] = np.array(o.points(p.poles[:9, 1:].reshape(-1, 3))).reshape(9, nv - 1)
-        grid[9] = grid[0]
-        previous = grid[:9, -1].copy()
+        grid[:, 0] = circle_ids[k][rows]
+        grid[:, -1] = circle_ids[k + 1][rows]
+        if nv > 2:
+            grid[:9, 1:-1] = (
+                np.array(o.points(p.poles[:9, 1:-1].transpose(1, 0, 2).reshape(-1, 3))).reshape(nv - 2, 9).T
+            )
+            grid[9, 1:-1] = grid[0, 1:-1]
         grids.append(grid)
-    columns = [grids[0][:, 0]] + [g[:, -1] for g in grids]
-    vertices, circles = [], []
-    for col in columns:
-        vertices.append(o.add(f"VERTEX_POINT('',#{int(col[0])})"))
-        curve = o.add(
-            f"(BOUNDED_CURVE()B_SPLINE_CURVE(3,({_refs(col.tolist())}),.UNSPECIFIED.,.T.,.F.)"
-            f"B_SPLINE_CURVE_WITH_KNOTS({_U_KNOTS},.UNSPECIFIED.)CURVE()GEOMETRIC_REPRESENTATION_ITEM()"
-            f"RATIONAL_B_SPLINE_CURVE(({weights}))REPRESENTATION_ITEM(''))"
-        )
-        circles.append(o.add(f"EDGE_CURVE('',#{vertices[-1]},#{vertices[-1]},#{curve},.T.)"))
+    on_n, on_minus_n, halves = [], [], []
+    for ids in circle_ids:
+        on_n.append(o.add(f"VERTEX_POINT('',#{int(ids[0])})"))
+        on_minus_n.append(o.add(f"VERTEX_POINT('',#{int(ids[10])})"))
+        edges = []
+        for h, (start, end) in enumerate(((on_n[-1], on_minus_n[-1]), (on_minus_n[-1], on_n[-1]))):
+            curve = o.add(
+                f"(BOUNDED_CURVE()B_SPLINE_CURVE(3,({_refs(ids[list(HALF_ROWS[h])].tolist())}),.UNSPECIFIED.,.F.,.F.)"
+                f"B_SPLINE_CURVE_WITH_KNOTS({_HALF_KNOTS[h]},.UNSPECIFIED.)CURVE()GEOMETRIC_REPRESENTATION_ITEM()"
+                f"RATIONAL_B_SPLINE_CURVE(({half_weights}))REPRESENTATION_ITEM(''))"
+            )
+            edges.append(o.add(f"EDGE_CURVE('',#{start},#{end},#{curve},.T.)"))
+        halves.append(edges)
     faces = []
     for k, (p, grid) in enumerate(zip(patches, grids, strict=True)):
         nv = p.poles.shape[1]
         v_mults = "(4," + "1," * (p.spans - 1) + "4)"
         v_knots = "(" + ",".join(o.reals(np.linspace(0.0, 1.0, p.spans + 1))) + ")"
+        starts = on_minus_n if p.turned else on_n
         seam_curve = o.add(
             f"B_SPLINE_CURVE_WITH_KNOTS('',3,({_refs(grid[0].tolist())}),.UNSPECIFIED.,.F.,.F.,"
             f"{v_mults},{v_knots},.UNSPECIFIED.)"
         )
-        seam = o.add(f"EDGE_CURVE('',#{vertices[k]},#{vertices[k + 1]},#{seam_curve},.T.)")
+        seam = o.add(f"EDGE_CURVE('',#{starts[k]},#{starts[k + 1]},#{seam_curve},.T.)")
         rows = ",".join("(" + _refs(grid[i].tolist()) + ")" for i in range(10))
         w = ",".join("(" + ",".join([wi] * nv) + ")" for wi in o.reals(CIRCLE_WEIGHTS))
         surface = o.add(
@@ -113,10 +133,15 @@ def _course(o: _Entities, name: str, tube: Tube, rgb: RGB, context: int, origin:
             f"B_SPLINE_SURFACE_WITH_KNOTS((4,2,2,2,4),{v_mults},(0.,0.25,0.5,0.75,1.),{v_knots},.UNSPECIFIED.)"
             f"GEOMETRIC_REPRESENTATION_ITEM()RATIONAL_B_SPLINE_SURFACE(({w}))REPRESENTATION_ITEM('')SURFACE())"
         )
+        # From u = 0: a turned face meets each circle's second half first.
+        bottom = halves[k][::-1] if p.turned else halves[k]
+        top = halves[k + 1][::-1] if p.turned else halves[k + 1]
         edges = [
-            o.add(f"ORIENTED_EDGE('',*,*,#{circles[k]},.T.)"),
+            o.add(f"ORIENTED_EDGE('',*,*,#{bottom[0]},.T.)"),
+            o.add(f"ORIENTED_EDGE('',*,*,#{bottom[1]},.T.)"),
             o.add(f"ORIENTED_EDGE('',*,*,#{seam},.T.)"),
-            o.add(f"ORIENTED_EDGE('',*,*,#{circles[k + 1]},.F.)"),
+            o.add(f"ORIENTED_EDGE('',*,*,#{top[1]},.F.)"),
+            o.add(f"ORIENTED_EDGE('',*,*,#{top[0]},.F.)"),
             o.add(f"ORIENTED_EDGE('',*,*,#{seam},.F.)"),
         ]
         loop = o.add(f"EDGE_LOOP('',({_refs(edges)}))")
@@ -129,8 +154,12 @@ def _course(o: _Entities, name: str, tube: Tube, rgb: RGB, context: int, origin:
         ref = o.add("DIRECTION('',(" + ",".join(o.reals(N)) + "))")
         axis = o.add(f"AXIS2_PLACEMENT_3D('',#{centre},#{normal},#{ref})")
         plane = o.add(f"PLANE('',#{axis})")
-        edge = o.add(f"ORIENTED_EDGE('',*,*,#{circles[j]},{'.T.' if sign > 0 else '.F.'})")
-        loop = o.add(f"EDGE_LOOP('',(#{edge}))")
+        a, b = halves[j]
+        if sign > 0:
+            loop_edges = [o.add(f"ORIENTED_EDGE('',*,*,#{a},.T.)"), o.add(f"ORIENTED_EDGE('',*,*,#{b},.T.)")]
+        else:
+            loop_edges = [o.add(f"ORIENTED_EDGE('',*,*,#{b},.F.)"), o.add(f"ORIENTED_EDGE('',*,*,#{a},.F.)")]
+        loop = o.add(f"EDGE_LOOP('',({_refs(loop_edges)}))")
         bound = o.add(f"FACE_BOUND('',#{loop},.T.)")
         faces.append(o.add(f"ADVANCED_FACE('',(#{bound}),#{plane},.T.)"))
     shell = o.add(f"CLOSED_SHELL('',({_refs(faces)}))")
@@ -176,7 +205,7 @@ def write_step_text(fh: TextIO, names: Sequence[str], tubes: Sequence[Tube], col
         "FILE_SCHEMA(('AUTOMOTIVE_DESIGN { 1 0 10303 214 1 1 1 1 }'));\nENDSEC;\nDATA;\n"
     )
     o = _Entities(fh)
-    weights = ",".join(o.reals(CIRCLE_WEIGHTS))
+    half_weights = ",".join(o.reals(HALF_WEIGHTS))
     app = o.add("APPLICATION_CONTEXT('core data for automotive mechanical design processes')")
     o.add(f"APPLICATION_PROTOCOL_DEFINITION('international standard','automotive_design',2000,#{app})")
     pc = o.add(f"PRODUCT_CONTEXT('',#{app},'mechanical')")
@@ -198,7 +227,7 @@ def write_step_text(fh: TextIO, names: Sequence[str], tubes: Sequence[Tube], col
     origin = o.add(f"AXIS2_PLACEMENT_3D('',#{origin_point},#{z},#{x})")
     font = o.add("DRAUGHTING_PRE_DEFINED_CURVE_FONT('continuous')")
     products = [
-        _course(o, name, tube, rgb, context, origin, font, pc, pdc, weights)
+        _course(o, name, tube, rgb, context, origin, font, pc, pdc, half_weights)
         for name, tube, rgb in zip(names, tubes, colours, strict=True)
     ]
     o.add(f"PRODUCT_RELATED_PRODUCT_CATEGORY('part',$,({_refs(products)}))")

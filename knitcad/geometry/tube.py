@@ -27,7 +27,25 @@ segment gets the fewest spans from :data:`SPAN_CHOICES` whose error bound
 (measured against the frame itself on :data:`FRAME_SAMPLES` samples per
 segment) is within the tolerance; the bound also bounds the surface's
 distance from the exact tube. Adjacent patches share their boundary circle
-exactly (same centre, same frame), so their faces share one edge.
+exactly (the same points), so their faces share its edges.
+
+Files that clients measure right with their default settings. FreeCAD's
+``Shape.Volume`` and OpenCascade's ``BRepGProp`` without an accuracy (gmsh's
+``getMass`` too) integrate a face with one Gauss rule over the whole of it,
+in u as in v, of 8 points per v span (``BRepGProp_Face::VIntegrationOrder``,
+at most 61). Around the C1 circle, 8 to 32 points are 2.6 % to 0.1 % off
+(the joints' jumps in curvature slow Gauss down), and a face's contribution
+to the volume is measured from the solid's rough barycentre, which turns the
+rule's error into one that grows with the face's distance from it: with 1-4
+spans a face, ``Part.read(...).Solids[i].Volume`` was 1.1 % short for
+``knitcad build k``. So every face has at least 5 spans (:data:`SPAN_CHOICES`:
+40 points or more around, 1.5e-4 to 3.3e-4 off), and every other face of a
+yarn has its circle *turned* half a turn (:attr:`TubePatch.turned`: u = 0 on
+-N, the same surface), so that the residual of its rule, a fixed vector in
+the face's frame, changes sign from face to face and cancels along the yarn
+instead of adding up (alone, 5 spans left it at 1.9e-3, 6 at 1e-3). Every
+solid then measures within 4e-4 of pi R^2 L in volume and 3.3e-4 of
+2 pi R L + 2 pi R^2 in area, by default rules, in the presets and the paper.
 
 Everything is vectorized over all segments of all courses at once: the
 frame (:func:`~knitcad.geometry.frames.chain_frames`), and the clamped
@@ -88,11 +106,22 @@ CIRCLE_POLES, CIRCLE_WEIGHTS = _c1_circle()
 CIRCLE_KNOTS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
 CIRCLE_MULTS = np.array([4, 2, 2, 2, 4])
 
-#: Span counts a segment may get (the fewest that meet the tolerance), and the
-#: frame samples per segment: divisible by every span count, so every knot is
-#: a sample, with at least 15 samples per span to see the error between knots.
-SPAN_CHOICES = (1, 2, 3, 4, 5, 6, 8, 10, 12, 16)
+#: Span counts a segment may get (the fewest that meet the tolerance, at least 5:
+#: see the module notes), and the frame samples per segment: divisible by every
+#: span count, so every knot is a sample, with at least 15 samples per span to
+#: see the error between knots.
+SPAN_CHOICES = (5, 6, 8, 10, 12, 16)
 FRAME_SAMPLES = 240
+#: A turned circle's poles as the untouched circle's: row i of a turned patch
+#: (u = 0 on -N) is row TURNED_ROWS[i] of the circle's points (:attr:`Tube.circles`),
+#: index 10 being the point on -N (which the untouched circle, C1 there, has no pole
+#: for). Turning maps pole i to pole i + 4 or i - 4 exactly: (a, b) -> (-a, -b).
+TURNED_ROWS = (10, 5, 6, 7, 8, 1, 2, 3, 4, 10)
+#: The two halves of every section circle, as edges: u from 0 to 1/2 (N to -N) and 1/2 to 1
+#: (-N to N), by the rows of the circle's points, with their knots (the whole circle's, halved).
+HALF_ROWS = ((0, 1, 2, 3, 4, 10), (10, 5, 6, 7, 8, 9))
+HALF_KNOTS = ((0.0, 0.25, 0.5), (0.5, 0.75, 1.0))
+HALF_MULTS = (4, 2, 4)
 
 
 @dataclass(frozen=True)
@@ -111,11 +140,15 @@ class TubePatch:
         Spans along v.
     frame_error : float
         Bound on the patch's distance from the exact tube (model units).
+    turned : bool
+        Its circle starts on -N (row i is the circle's point :data:`TURNED_ROWS` [i]):
+        every other patch of a yarn (see the module notes).
     """
 
     poles: FloatArray
     spans: int
     frame_error: float
+    turned: bool = False
 
     @property
     def v_knots(self) -> FloatArray:
@@ -142,11 +175,17 @@ class Tube:
         Centres of the section circles between patches (and at both ends).
     frames : (s + 1, 3, 3) float
         ``[T, N, B]`` at each of them: the circle is ``centre + R (cos a N + sin a B)``.
+    circles : (s + 1, 11, 3) float
+        The points of each section circle: its 10 poles, ``centre + R (a N + b B)``
+        for :data:`CIRCLE_POLES` (row 9 is row 0), and the point on -N (row 10).
+        Every patch's boundary rows are these points (:data:`TURNED_ROWS` for a
+        turned patch), bit for bit.
     """
 
     patches: tuple[TubePatch, ...]
     centres: FloatArray
     frames: FloatArray
+    circles: FloatArray
 
     @property
     def frame_error(self) -> float:
@@ -305,6 +344,10 @@ def tubes(beziers: list[FloatArray], radius: float, tolerance: float) -> list[Tu
         todo = todo[~done]
     a = CIRCLE_POLES[:, 0, None, None]  # (10, 1, 1)
     b = CIRCLE_POLES[:, 1, None, None]
+    first_of_chain = np.cumsum([0] + [c.shape[0] for c in chains[:-1]])
+    turned = np.zeros(bez.shape[0], dtype=bool)
+    for f, c in zip(first_of_chain.tolist(), chains):
+        turned[f + 1 : f + c.shape[0] : 2] = True
     patches: list[TubePatch | None] = [None] * bez.shape[0]
     for count in np.unique(spans).tolist():
         ks = np.flatnonzero(spans == count)
@@ -314,10 +357,12 @@ def tubes(beziers: list[FloatArray], radius: float, tolerance: float) -> list[Tu
         centre = _fit(np.einsum("qj,sjd->sqd", bernstein(vk, 0), bez[ks]), d0, d1, count)
         for j, seg in enumerate(ks.tolist()):
             Nq, Bq = frame_poles[seg]
-            poles = centre[j][None] + radius * (a * Nq[None] + b * Bq[None])
-            patches[seg] = TubePatch(poles=poles, spans=count, frame_error=float(error[seg]))
+            sign = -1.0 if turned[seg] else 1.0  # (a, b) -> (-a, -b): the same circle, from -N
+            poles = centre[j][None] + radius * (a * (sign * Nq)[None] + b * (sign * Bq)[None])
+            patches[seg] = TubePatch(poles=poles, spans=count, frame_error=float(error[seg]), turned=bool(turned[seg]))
     out = []
     first = 0
+    rows = np.array(TURNED_ROWS)
     for c in chains:
         s = c.shape[0]
         sl = slice(first, first + s)
@@ -325,7 +370,16 @@ def tubes(beziers: list[FloatArray], radius: float, tolerance: float) -> list[Tu
         Tj = np.concatenate([T[sl, 0], T[first + s - 1 : first + s, -1]])
         Nj = np.concatenate([N[sl, 0], N[first + s - 1 : first + s, -1]])
         frames = np.stack([Tj, Nj, np.cross(Tj, Nj)], axis=1)
-        out.append(Tube(patches=tuple(p for p in patches[sl] if p is not None), centres=centres, frames=frames))
+        circle = centres[:, None] + radius * (a[:, :, 0] * Nj[:, None] + b[:, :, 0] * frames[:, None, 2])
+        circles = np.concatenate([circle, (centres - radius * Nj)[:, None]], axis=1)
+        own: list[TubePatch] = []
+        for k, patch in enumerate(p for p in patches[sl] if p is not None):
+            # The boundary rows are the circles' points themselves, so neighbours share them exactly.
+            poles = patch.poles.copy()
+            for col, circle_k in ((0, k), (-1, k + 1)):
+                poles[:, col] = circles[circle_k][rows] if patch.turned else circles[circle_k][:10]
+            own.append(TubePatch(poles=poles, spans=patch.spans, frame_error=patch.frame_error, turned=patch.turned))
+        out.append(Tube(patches=tuple(own), centres=centres, frames=frames, circles=circles))
         first += s
     return out
 

@@ -94,10 +94,10 @@ def test_gmsh_imports_and_meshes_step_and_iges(files: tuple[list[YarnSolid], Pat
         r = result[str(path)]
         assert r["volumes"] == len(solids), f"{path.name}: one volume per course"
         for k, s in enumerate(solids):
-            # gmsh measures the same OCC B-rep, but with GProp's default
-            # fixed-order rule, coarse on faces of 1-4 spans: 0.8 % off seen
-            # (knitcad integrates adaptively); the mesh below is the real check.
-            assert r["cad_volume"][k] == pytest.approx(s.volume, rel=2e-2)
+            # gmsh measures the same OCC B-rep with GProp's default fixed-order
+            # rule, which the faces are built for (knitcad.geometry.tube: 0.8 %
+            # off before, on faces of 1-4 spans).
+            assert r["cad_volume"][k] == pytest.approx(s.volume, rel=1e-3)
             assert r["tets"][k] > 1000
             # Linear tets inscribed in the curved wall with ~16 facets per
             # circle lose about 1 - sin(2pi/16)/(2pi/16) = 2.6 % of the
@@ -129,8 +129,8 @@ FREECAD_SCRIPT = textwrap.dedent(
             pts, tris = s.tessellate(0.02)
             P = np.array([(p.x, p.y, p.z) for p in pts])[np.array(tris)]
             mesh.append(abs(float(np.einsum("ij,ij->i", P[:, 0], np.cross(P[:, 1], P[:, 2])).sum()) / 6.0))
-        out[path] = {"solids": len(sols), "valid": [s.isValid() for s in sols],
-                     "volumes": [s.Volume for s in sols], "mesh_volumes": mesh, "errors": errors}
+        out[path] = {"solids": len(sols), "valid": [s.isValid() for s in sols], "volumes": [s.Volume for s in sols],
+                     "areas": [s.Area for s in sols], "mesh_volumes": mesh, "errors": errors}
     print("FREECAD_JSON " + json.dumps(out))
     """
 )
@@ -156,9 +156,44 @@ def test_freecad_reads_step_and_iges(files: tuple[list[YarnSolid], Path, Path], 
         assert all(r["valid"])
         assert r["errors"] == []
         for v, m, s in zip(r["volumes"], r["mesh_volumes"], solids, strict=True):
-            # FreeCAD's Volume uses GProp's default fixed-order rule, coarse on
-            # faces of 1-4 spans (see the gmsh test).
-            assert v == pytest.approx(s.volume, rel=2e-2)
+            # FreeCAD's Volume uses GProp's default fixed-order rule (see the gmsh test).
+            assert v == pytest.approx(s.volume, rel=1e-3)
             # Its triangulation at sagitta 0.02 inscribes the tube: at most
             # ~(4/3)(0.02 / R) ~ 3.6 % short, never over.
             assert s.volume * 0.96 < m < s.volume * (1 + 1e-6)
+
+
+def _freecad(files: list[Path], tmp_path: Path) -> dict:
+    script = tmp_path / "fc_check.py"
+    script.write_text(FREECAD_SCRIPT)
+    home = tmp_path / "home"
+    home.mkdir(exist_ok=True)
+    env = dict(os.environ, HOME=str(home), KNITCAD_FILES=os.pathsep.join(map(str, files)))
+    proc = subprocess.run(
+        ["freecadcmd", str(script)], capture_output=True, text=True, timeout=CLIENT_TIMEOUT, env=env, cwd=tmp_path
+    )
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("FREECAD_JSON ")]
+    assert lines, f"FreeCAD script did not finish:\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}"
+    return json.loads(lines[-1][len("FREECAD_JSON ") :])
+
+
+@pytest.mark.skipif(shutil.which("freecadcmd") is None, reason="freecadcmd (FreeCAD) is not on PATH")
+@pytest.mark.parametrize("spec", ["k", "kp;pk", "paper"])
+def test_freecad_measures_volume_and_area_within_1e_3(spec: str, tmp_path: Path) -> None:
+    """``Part.read(...).Solids[i].Volume`` against pi R^2 L: before 0.98935 for ``k``, 0.99645 / 0.99921 for
+    ``kp;pk``, 0.99705 to 1.00052 for the paper (OpenCascade's adaptive rule: 1.00004 for all)."""
+    import math
+
+    import knitcad
+
+    fabric = knitcad.build(spec)
+    step, iges = fabric.write_step(tmp_path / "fabric.step"), fabric.write_iges(tmp_path / "fabric.iges")
+    result = _freecad([step, iges], tmp_path)
+    R = fabric.params.yarn_radius
+    for path in (step, iges):
+        r = result[str(path)]
+        assert r["solids"] == len(fabric.solids) and all(r["valid"]) and r["errors"] == []
+        for v, a, s in zip(r["volumes"], r["areas"], fabric.solids, strict=True):
+            L = s.centreline_length
+            assert v == pytest.approx(math.pi * R * R * L, rel=1e-3)
+            assert a == pytest.approx(2 * math.pi * R * L + 2 * math.pi * R * R, rel=1e-3)

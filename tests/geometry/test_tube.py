@@ -14,6 +14,8 @@ from knitcad.geometry.tube import (
     CIRCLE_MULTS,
     CIRCLE_POLES,
     CIRCLE_WEIGHTS,
+    SPAN_CHOICES,
+    TURNED_ROWS,
     segment_frames,
     tube_patches,
 )
@@ -116,11 +118,26 @@ def test_tube_surface_lies_at_distance_R_from_the_centreline(curve: str, tol: fl
 
 
 def test_adjacent_patches_share_their_boundary_circle() -> None:
+    """Neighbours reference the same circle points bit for bit; every other patch's circle is turned half a turn."""
     tube = tube_patches(helix_bezier(), R, 1e-5 * R)
-    for a, b in zip(tube.patches[:-1], tube.patches[1:]):
-        np.testing.assert_allclose(a.poles[:, -1], b.poles[:, 0], atol=1e-12)
-        # and each patch closes on its seam.
-        np.testing.assert_allclose(a.poles[0], a.poles[-1], atol=1e-12)
+    rows = np.array(TURNED_ROWS)
+    assert [p.turned for p in tube.patches] == [k % 2 == 1 for k in range(len(tube.patches))]
+    for k, p in enumerate(tube.patches):
+        own = rows if p.turned else np.arange(10)
+        assert np.array_equal(p.poles[:, 0], tube.circles[k][own])
+        assert np.array_equal(p.poles[:, -1], tube.circles[k + 1][own])
+        np.testing.assert_allclose(p.poles[0], p.poles[-1], atol=1e-12)  # each patch closes on its seam
+    # A turned patch is the same surface: its u is the other's u + 1/2.
+    a, b = tube.patches[0], tube.patches[1]
+    u = np.linspace(0.0, 0.5, 11)
+    v = np.array([0.0])
+    np.testing.assert_allclose(_surface_points(b, u, v), _surface_points(a, u + 0.5, np.array([1.0])), atol=1e-12)
+
+
+def test_every_face_has_at_least_five_spans() -> None:
+    """40 Gauss points around the circle in OpenCascade's default rule (8 a v span): see the module notes."""
+    tube = tube_patches(planar_bezier(), R, 1.0)
+    assert min(p.spans for p in tube.patches) == SPAN_CHOICES[0] == 5
 
 
 def test_a_tighter_tolerance_takes_more_spans() -> None:
@@ -128,10 +145,10 @@ def test_a_tighter_tolerance_takes_more_spans() -> None:
     coarse, fine = tube_patches(bez, R, 1e-4 * R), tube_patches(bez, R, 1e-7 * R)
     assert fine.spans > coarse.spans
     assert fine.frame_error < coarse.frame_error
-    # The interpolation error falls as h^4: doubling the spans of a segment
-    # divides it by about 16 (at least 8 here).
-    one = tube_patches(bez[:1], R, 1.0)
-    assert one.spans == 1
-    two = tube_patches(bez[:1], R, 0.999 * one.frame_error)
-    assert two.spans == 2
-    assert one.frame_error / two.frame_error > 8.0
+    # The interpolation error falls as h^4: from 5 spans to 6 it is divided by
+    # about (6 / 5)^4 = 2.07.
+    five = tube_patches(bez[:1], R, 1.0)
+    assert five.spans == 5
+    six = tube_patches(bez[:1], R, 0.999 * five.frame_error)
+    assert six.spans == 6
+    assert 1.5 < five.frame_error / six.frame_error < 3.0

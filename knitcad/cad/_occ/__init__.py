@@ -47,7 +47,15 @@ from .shapes import (
     solids,
     volume,
 )
-from .tessellation import MESH_ANGLE, WELD_FRACTION, Triangulation, closed_mesh_fault, mesh_volume, triangulate
+from .tessellation import (
+    MESH_ANGLE,
+    WELD_FRACTION,
+    Triangulation,
+    closed_mesh_fault,
+    mesh_extent,
+    mesh_volume,
+    triangulate,
+)
 
 __all__ = [
     "GPROP_EPS",
@@ -72,6 +80,7 @@ __all__ = [
     "free_edge_count",
     "inside",
     "is_valid",
+    "mesh_extent",
     "mesh_volume",
     "pipe_solid",
     "planar_face_records",

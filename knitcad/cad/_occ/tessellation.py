@@ -193,3 +193,41 @@ def mesh_volume(shape: TopoDS_Shape, deflection: float) -> float:
     of that is typical (0.35 % for d 0.01, R 0.75).
     """
     return triangulate(shape, deflection, angle=0.1).volume
+
+
+def mesh_extent(shape: TopoDS_Shape, deflection: float, angle: float = MESH_ANGLE) -> FloatArray:
+    """The box ``[[xmin, ymin, zmin], [xmax, ymax, zmax]]`` of ``shape``'s triangulation nodes (2, 3).
+
+    Every node lies on the shape's faces, inside their trimming: unlike the
+    face boxes of ``BRepBndLib.AddOptimal``, which span each face's parameter
+    rectangle (a tube face cut obliquely by a plane reaches past the plane
+    there), this box never holds more than the shape, and misses its true
+    extent by at most about ``deflection``. The triangulations are discarded
+    afterwards.
+    """
+    from OCP.BRep import BRep_Tool
+    from OCP.BRepMesh import BRepMesh_IncrementalMesh
+    from OCP.BRepTools import BRepTools
+    from OCP.TopLoc import TopLoc_Location
+
+    BRepTools.Clean_s(shape)
+    mesher = BRepMesh_IncrementalMesh(shape, float(deflection), False, float(angle), True)
+    if not mesher.IsDone():
+        raise CadError("BRepMesh failed")
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for face in faces(shape):
+        loc = TopLoc_Location()
+        tri = BRep_Tool.Triangulation_s(face, loc)
+        if tri is None:
+            continue
+        trsf = loc.Transformation()
+        pts = np.array(
+            [(p.X(), p.Y(), p.Z()) for p in (tri.Node(k).Transformed(trsf) for k in range(1, tri.NbNodes() + 1))]
+        )
+        lo = np.minimum(lo, pts.min(axis=0))
+        hi = np.maximum(hi, pts.max(axis=0))
+    BRepTools.Clean_s(shape)
+    if not np.all(np.isfinite(lo)):
+        raise CadError("the shape has no triangulation")
+    return np.array([lo, hi])
