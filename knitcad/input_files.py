@@ -33,8 +33,8 @@ __all__ = [
 MAX_PATTERN_FILE_BYTES = 16 * 2**20
 #: Largest study file read: 16 MiB (a grid of 10,000 cases is a few kB; an explicit list of them about 1 MB).
 MAX_STUDY_FILE_BYTES = 16 * 2**20
-#: Largest report.json read: 256 MiB. A report holds about 2.5 kB per stitch
-#: (jersey 16 x 16: 0.6 MB), so this is a 100,000-stitch fabric, beyond what the
+#: Largest report.json read: 256 MiB. A report holds about 2.4 kB per stitch
+#: (jersey 16 x 16: 0.61 MB), so this is a 100,000-stitch fabric, beyond what the
 #: size estimate lets run unforced.
 MAX_REPORT_BYTES = 256 * 2**20
 
