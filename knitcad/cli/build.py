@@ -40,9 +40,11 @@ def register(sub: Any, shared: SharedOptions) -> None:
         "(and fabric.glb: see --formats), report.json and preview.png into --out. Unless --no-check, the yarn "
         "solids are shown free of overlaps: by the exact centreline distances where they prove "
         "it, by booleans on the solids' own faces where they do not (--strict-cad: everywhere). Files appear in --out only when "
-        "everything succeeded; a run that fails keeps report.json alone (what failed, and "
-        "what was measured until then) and exits 1; an interrupted run (Ctrl-C, SIGTERM) "
-        "writes nothing.",
+        "everything succeeded, and then hold exactly this run's files (an earlier run's files it did not "
+        "write are removed: only those the earlier report.json lists). A run that fails keeps report.json "
+        "(what failed, and what was measured until then) and exits 1: in --out, or in --out/failed/ when "
+        "--out holds an earlier successful run, which is left as it was. An interrupted run (Ctrl-C, SIGTERM, "
+        "SIGHUP: exit 130, 143, 129) writes nothing. One run at a time per --out: a second is refused.",
         epilog=shared.epilog,
     )
     b.add_argument(
@@ -50,7 +52,7 @@ def register(sub: Any, shared: SharedOptions) -> None:
         "-o",
         default=DEFAULT_OUT,
         metavar="DIR",
-        help=f"output directory (default ./{DEFAULT_OUT}; created if missing)",
+        help=f"output directory (default ./{DEFAULT_OUT}; created if missing; locked while the run writes)",
     )
     b.add_argument(
         "--formats",

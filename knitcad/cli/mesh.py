@@ -48,11 +48,19 @@ def register(sub: Any, shared: SharedOptions) -> None:
         "conditions (*EQUATION to two reference nodes), and --load is strain-xx (default), strain-yy or "
         "strain-xy, a macroscopic strain --strain. With --run-ccx, run CalculiX; a tension test or a periodic "
         "cell then writes curve.csv and curve.png and result.vtu. A run that fails or stops early keeps "
-        "report.json, the deck, CalculiX's output and the curve up to the last converged increment, and exits 1; "
-        "an interrupted run writes nothing.",
+        "report.json, the deck, CalculiX's output and the curve up to the last converged increment (in "
+        "DIR/failed/ when DIR holds an earlier successful run), and exits 1; an interrupted run writes nothing. "
+        "The mesh is counted from --element-size and --around before it is made, and refused when estimated "
+        "beyond 2 h or 80 % of the memory available (--force-size runs it).",
         epilog=shared.epilog,
     )
-    m.add_argument("--out", "-o", required=True, metavar="DIR", help="output directory (created if missing)")
+    m.add_argument(
+        "--out",
+        "-o",
+        required=True,
+        metavar="DIR",
+        help="output directory (created if missing; locked while the run writes)",
+    )
     g = m.add_argument_group("mesh")
     g.add_argument(
         "--elements", choices=("hex", "tet"), default="hex", help="hex: swept hexahedra (default); tet: gmsh tetrahedra"

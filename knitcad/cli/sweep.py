@@ -28,11 +28,19 @@ def register(sub: Any, shared: SharedOptions) -> None:
         "LocalCluster of --workers processes started and stopped here, or the running cluster at "
         "--scheduler. Each case writes its files into DIR/cases/<case-id>/ (all at once, with "
         "done.json last); cases complete there are not run again unless --rerun. The study is "
-        "checked whole before anything starts (every problem listed, exit 2). At the end: "
-        "DIR/results.csv (one row per case) and DIR/plots/. Exit 1 if any case failed.",
+        "checked whole before anything starts (every problem listed, exit 2), its cases counted (at most "
+        "10,000) and their time on the workers estimated (at most 24 h; --force-size runs more); DIR is made only "
+        "once the study is accepted and the cluster answers. At the end: DIR/results.csv (one row per case) and "
+        "DIR/plots/. Exit 1 if any case failed.",
     )
     s.add_argument("study", metavar="STUDY.toml", help="the study file (TOML)")
-    s.add_argument("--out", "-o", required=True, metavar="DIR", help="the study folder (created if missing)")
+    s.add_argument(
+        "--out",
+        "-o",
+        required=True,
+        metavar="DIR",
+        help="the study folder (created if missing; locked while the study runs)",
+    )
     s.add_argument("--rerun", action="store_true", help="run every case again, even those complete in DIR")
     s.set_defaults(func=run)
 
