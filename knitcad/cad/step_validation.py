@@ -453,7 +453,10 @@ def validate_step_file(
             # A comparison, not a validity check: the booleans run whatever it finds.
             if progress is not None:
                 progress("layout", 0, 1)
-            layout = _layout_failures([e[1] for e in entries], labels, pattern, params)
+            try:
+                layout = _layout_failures([e[1] for e in entries], labels, pattern, params)
+            except CadError as exc:  # the kernel could not cut or measure a solid: shapes other than tubes
+                layout = [f"cannot compare the solids with pattern {pattern.to_string()!r}: {exc}"]
             if progress is not None:
                 progress("layout", 1, 1)
         todo = [] if failures else _pair_jobs(boxes)

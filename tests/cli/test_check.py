@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from knitcad.cli import main
@@ -70,3 +72,41 @@ def test_check_names_a_file_of_other_pattern_or_parameters(built, argv, words, c
     assert main(["check", str(built.out / "fabric.step"), *argv, "--quiet"]) == 1
     line = error_line(capsys.readouterr().err)
     assert words in line, line
+
+
+def _named_step(shape, path) -> None:
+    """``shape`` (a TopoDS_Shape) written as STEP with its product named course_00, as knitcad names a course."""
+    from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer
+
+    writer = STEPControl_Writer()
+    writer.Transfer(shape, STEPControl_AsIs)
+    writer.Write(str(path))
+    text = path.read_text()
+    names = set(re.findall(r"PRODUCT\('([^']*)'", text))
+    assert len(names) == 1, names
+    path.write_text(text.replace(f"'{names.pop()}'", "'course_00'"))
+
+
+def test_check_compares_a_solid_that_is_no_tube_and_says_so(tmp_path, capsys, error_line) -> None:
+    """A valid closed solid that is not a yarn (a sphere) fails the comparison, by name, in one line."""
+    from OCP.BRepPrimAPI import BRepPrimAPI_MakeSphere
+
+    path = tmp_path / "sphere.step"
+    _named_step(BRepPrimAPI_MakeSphere(3.0).Shape(), path)
+    assert main(["check", str(path), "--pattern", "k", "--quiet"]) == 1
+    line = error_line(capsys.readouterr().err)
+    assert "course_00: 0 planar faces normal to X, not the two end caps of a course" in line, line
+
+
+def test_a_kernel_failure_in_the_comparison_is_a_failed_check(built, monkeypatch, capsys, error_line) -> None:
+    """The kernel failing to cut a solid is a failure of the check (exit 1, named), not an internal error."""
+    from knitcad.cad import _occ
+    from knitcad.errors import CadError
+
+    def fail(*_args: object) -> None:
+        raise CadError("plane section failed")
+
+    monkeypatch.setattr(_occ, "section_centre", fail)
+    assert main(["check", str(built.out / "fabric.step"), "--pattern", "paper", "--quiet"]) == 1
+    line = error_line(capsys.readouterr().err)
+    assert "cannot compare the solids with pattern" in line and "plane section failed" in line, line

@@ -92,15 +92,24 @@ class PlanarFace:
 
 
 def planar_face_records(shape: TopoDS_Shape, eps: float = GPROP_EPS) -> list[PlanarFace]:
-    """Every planar face of ``shape`` with its plane, centroid and area."""
+    """Every planar face of ``shape`` with its plane, centroid and area.
+
+    Raises
+    ------
+    CadError
+        The kernel could not read a face's plane or measure it.
+    """
     out = []
     for f in planar_faces(shape):
-        pln = BRepAdaptor_Surface(f).Plane()
+        props = GProp_GProps()
+        try:
+            pln = BRepAdaptor_Surface(f).Plane()
+            BRepGProp.SurfaceProperties_s(f, props, eps)
+        except Standard_Failure as exc:
+            raise CadError(f"cannot measure a planar face: {exc}") from exc
         d = pln.Axis().Direction()
         n = np.array([d.X(), d.Y(), d.Z()])
         o = pln.Location()
-        props = GProp_GProps()
-        BRepGProp.SurfaceProperties_s(f, props, eps)
         c = props.CentreOfMass()
         centroid = np.array([c.X(), c.Y(), c.Z()])
         out.append(PlanarFace(f, n, float(n @ np.array([o.X(), o.Y(), o.Z()])), centroid, float(props.Mass())))
