@@ -13,7 +13,7 @@ import time
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -258,6 +258,15 @@ class FabricModel:
         """Write ``yarns.json`` (:mod:`knitcad.io.yarns_json`) and return its path."""
         return write_yarns_json(path, self.yarns, box=self.kind.yarns_box(self))
 
+    def write_html(self, path: str | Path) -> Path:
+        """Write ``fabric.html``, the self-contained 3D page (:func:`knitcad.io.viewer.write_html`), and return its path."""
+        from ..io.viewer import write_html
+
+        t0 = time.perf_counter()
+        out = write_html(path, self.yarns, box=self.kind.yarns_box(self), title=self.pattern.label())
+        self.timings["html"] = time.perf_counter() - t0
+        return out
+
     def write_preview(self, path: str | Path) -> Path:
         """Write ``preview.png`` (:func:`knitcad.io.preview.write_preview`) and return its path."""
         from ..io.preview import preview_title, write_preview
@@ -428,8 +437,15 @@ class FabricModel:
     render_preview = deprecated_alias("write_preview", owner="FabricModel")
 
 
-#: What a preview draws: the centrelines, the stitch chart's rows, and the title.
-PreviewScene = tuple[list[YarnPath], list[str], str]
+class PreviewScene(NamedTuple):
+    """What ``preview.png`` draws."""
+
+    #: The centrelines drawn.
+    paths: list[YarnPath]
+    #: The stitch chart's rows, bottom first.
+    rows: list[str]
+    #: The title (pattern and parameters).
+    title: str
 
 
 class FabricKind(Protocol):
@@ -519,7 +535,7 @@ class _FreeEdge:
         return None
 
     def preview(self, model: FabricModel, title: str) -> PreviewScene:
-        return list(model.centrelines), model.pattern.to_string().split(";"), title
+        return PreviewScene(list(model.centrelines), model.pattern.to_string().split(";"), title)
 
     def report_sections(self, model: FabricModel) -> dict[str, Any]:
         return {}
@@ -557,11 +573,8 @@ class _Periodic:
         # A periodic cell is best seen tiled: the 3 x 3 patch of the fabric it stands for.
         tiled = tiling(model.yarns)
         label, numbers = title.split("\n", 1)
-        return (
-            list(tiled.courses),
-            tiled.pattern.to_string().split(";"),
-            f"{label}, periodic cell tiled 3 x 3\n{numbers}",
-        )
+        rows = tiled.pattern.to_string().split(";")
+        return PreviewScene(list(tiled.courses), rows, f"{label}, periodic cell tiled 3 x 3\n{numbers}")
 
     def report_sections(self, model: FabricModel) -> dict[str, Any]:
         periods = model.yarns.periods
