@@ -21,6 +21,7 @@ __all__ = [
     "MAX_PATTERN_FILE_BYTES",
     "MAX_REPORT_BYTES",
     "MAX_STUDY_FILE_BYTES",
+    "MAX_YARNS_BYTES",
     "InputFileError",
     "file_kind",
     "read_input",
@@ -37,6 +38,9 @@ MAX_STUDY_FILE_BYTES = 16 * 2**20
 #: (jersey 16 x 16: 0.61 MB), so this is a 100,000-stitch fabric, beyond what the
 #: size estimate lets run unforced.
 MAX_REPORT_BYTES = 256 * 2**20
+#: Largest yarns.json read (``knitcad view``): 1 GiB. It holds about 7.4 kB per
+#: stitch (the paper's 4 x 4: 118 kB), so this too is beyond 100,000 stitches.
+MAX_YARNS_BYTES = 2**30
 
 _KINDS = (
     (stat.S_ISDIR, "a directory"),

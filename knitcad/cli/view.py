@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import UsageError
+from ..input_files import file_kind
 
 if TYPE_CHECKING:
     from .options import SharedOptions
@@ -41,6 +42,8 @@ def page_for(target: Path) -> tuple[Path, bool]:
         ``target`` is neither a folder, a ``.html`` file nor a ``yarns.json``,
         or the folder has neither file.
     """
+    if target.exists() and not (target.is_file() or target.is_dir()):  # a FIFO, a device: never opened
+        raise UsageError(f"{target} is {file_kind(target.stat().st_mode)}, not a folder, a fabric.html or a yarns.json")
     if target.is_file():
         if target.suffix.lower() in (".html", ".htm"):
             return target, False

@@ -19,6 +19,7 @@ import numpy as np
 from ..errors import ParameterError, PatternError, UsageError
 from ..geometry.centreline import YarnPath
 from ..geometry.periodic import PeriodicBox, Periods
+from ..input_files import MAX_YARNS_BYTES, read_input
 from ..knit.assembly import FabricCentrelines
 from ..knit.pattern import parse_pattern
 from ..params import FabricParams
@@ -62,20 +63,30 @@ def read_yarns_json(path: str | os.PathLike[str]) -> YarnsFile:
     Raises
     ------
     UsageError
-        The file is missing, not JSON, not a knitcad yarns file, or
-        inconsistent (see :func:`yarns_from_document`).
+        The file is missing, not a regular file, larger than
+        :data:`~knitcad.input_files.MAX_YARNS_BYTES`, not strict JSON (NaN,
+        Infinity, a number too long to convert, nesting too deep), not a
+        knitcad yarns file, or inconsistent (see :func:`yarns_from_document`).
     """
     p = Path(path)
+    data = read_input(p, "yarns file", MAX_YARNS_BYTES)
     try:
-        doc = json.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UsageError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise UsageError(f"{p}: cannot read yarns.json ({exc})") from exc
+        doc = json.loads(data.decode("utf-8"), parse_constant=_strict_constant)
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UsageError(f"{p}: cannot read yarns.json ({exc})") from None
+    except RecursionError:
+        raise UsageError(f"{p}: cannot read yarns.json (nested too deep)") from None
+    except ValueError as exc:  # a constant, or an integer of more digits than Python converts
+        reason = str(exc) if "JSON number" in str(exc) else "a number too long to read"
+        raise UsageError(f"{p}: cannot read yarns.json ({reason})") from None
     try:
         return yarns_from_document(doc)
     except UsageError as exc:
         raise UsageError(f"{p}: {exc}") from exc
+
+
+def _strict_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a JSON number (knitcad writes strict JSON)")
 
 
 def yarns_from_document(doc: Any) -> YarnsFile:

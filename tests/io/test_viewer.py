@@ -360,3 +360,41 @@ def test_preview_html(tmp_path):
     assert f"wrote {tmp_path / 'p.png'} and {tmp_path / 'fabric.html'}" in out
     code, _, err = run(["preview", "paper", "--html", str(tmp_path / "nope" / "x.html")])
     assert code == 2 and "does not exist" in err
+
+
+def test_read_yarns_json_is_strict_and_reads_regular_files_only(cells, tmp_path):
+    """As report.json: NaN, deep nesting, over-long numbers, a FIFO, a file past the limit are refused by name."""
+    import os
+
+    from knitcad.input_files import MAX_YARNS_BYTES
+
+    doc = yarns_document(fabric("paper", cells))
+    nan = json.loads(json.dumps(doc))
+    nan["parameters"]["wale_spacing"] = float("nan")
+    cases = {
+        "nan": (json.dumps(nan, allow_nan=True), "NaN is not a JSON number"),
+        "nested": ("[" * 100_000, "nested too deep"),
+        "digits": ('{"format": ' + "9" * 5000 + "}", "a number too long to read"),
+    }
+    for name, (text, words) in cases.items():
+        (tmp_path / f"{name}.json").write_text(text)
+        with pytest.raises(UsageError, match=words):
+            read_yarns_json(tmp_path / f"{name}.json")
+    os.mkfifo(tmp_path / "fifo.json")
+    with pytest.raises(UsageError, match=r"is a FIFO \(named pipe\), not a regular file"):
+        read_yarns_json(tmp_path / "fifo.json")
+    with open(tmp_path / "big.json", "wb") as fh:  # sparse: nothing read, nothing on disk
+        fh.truncate(MAX_YARNS_BYTES + 1)
+    with pytest.raises(UsageError, match="more than the 1,073,741,824"):
+        read_yarns_json(tmp_path / "big.json")
+
+
+def test_view_names_a_special_file(tmp_path, capsys):
+    import os
+
+    from knitcad.cli import main
+
+    os.mkfifo(tmp_path / "yarns.json")
+    assert main(["view", str(tmp_path / "yarns.json"), "--no-open"]) == 2
+    err = capsys.readouterr().err
+    assert "is a FIFO (named pipe), not a folder, a fabric.html or a yarns.json" in err, err
