@@ -337,7 +337,10 @@ def tet_mesh_step(
         "min_size_factor": float(min_size_factor),
         "curvature_points": int(curvature_points),
     }
-    outdir = tempfile.mkdtemp(prefix=".knitcad-gmsh-", dir=None if work_dir is None else os.fspath(work_dir))
+    # Absolute: the worker runs in this folder (cwd), so a relative --out would name another one there.
+    outdir = os.path.abspath(
+        tempfile.mkdtemp(prefix=".knitcad-gmsh-", dir=None if work_dir is None else os.fspath(work_dir))
+    )
     try:
         _run_worker(str(step.resolve()), outdir, opts, float(timeout))
         with open(os.path.join(outdir, "meta.json")) as f:

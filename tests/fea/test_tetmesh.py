@@ -88,6 +88,19 @@ def test_mesh_order2(chain2):
         assert c.surface_triangles.shape[1] == 6
 
 
+def test_a_relative_work_dir_is_the_worker_s_folder(chain2, tmp_path, monkeypatch):
+    """The worker runs in its folder: a relative ``work_dir`` (``knitcad mesh --out D``) named another one there.
+
+    Before: ``gmsh process died (exit code 1) during stage 'start'``, its error.json not found.
+    """
+    step, _ = chain2
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "D").mkdir()
+    m = tet_mesh_step(step, element_size=0.6, work_dir="D", timeout=120)
+    assert m.course_names == ["course_00", "course_01"] and m.n_elements > 0
+    assert list((tmp_path / "D").iterdir()) == []  # its folder removed
+
+
 def test_course_count_mismatch(chain2):
     step, _ = chain2
     with pytest.raises(MeshError, match="2 solids but 3 courses"):
