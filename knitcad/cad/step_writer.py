@@ -103,13 +103,13 @@ def _course(o: _Entities, name: str, tube: Tube, rgb: RGB, context: int, origin:
             grid[9, 1:-1] = grid[0, 1:-1]
         grids.append(grid)
     on_n, on_minus_n, halves = [], [], []
-    for ids in circle_ids:
-        on_n.append(o.add(f"VERTEX_POINT('',#{int(ids[0])})"))
-        on_minus_n.append(o.add(f"VERTEX_POINT('',#{int(ids[10])})"))
+    for circle in circle_ids:
+        on_n.append(o.add(f"VERTEX_POINT('',#{int(circle[0])})"))
+        on_minus_n.append(o.add(f"VERTEX_POINT('',#{int(circle[10])})"))
         edges = []
         for h, (start, end) in enumerate(((on_n[-1], on_minus_n[-1]), (on_minus_n[-1], on_n[-1]))):
             curve = o.add(
-                f"(BOUNDED_CURVE()B_SPLINE_CURVE(3,({_refs(ids[list(HALF_ROWS[h])].tolist())}),.UNSPECIFIED.,.F.,.F.)"
+                f"(BOUNDED_CURVE()B_SPLINE_CURVE(3,({_refs(circle[list(HALF_ROWS[h])].tolist())}),.UNSPECIFIED.,.F.,.F.)"
                 f"B_SPLINE_CURVE_WITH_KNOTS({_HALF_KNOTS[h]},.UNSPECIFIED.)CURVE()GEOMETRIC_REPRESENTATION_ITEM()"
                 f"RATIONAL_B_SPLINE_CURVE(({half_weights}))REPRESENTATION_ITEM(''))"
             )
@@ -126,10 +126,10 @@ def _course(o: _Entities, name: str, tube: Tube, rgb: RGB, context: int, origin:
             f"{v_mults},{v_knots},.UNSPECIFIED.)"
         )
         seam = o.add(f"EDGE_CURVE('',#{starts[k]},#{starts[k + 1]},#{seam_curve},.T.)")
-        rows = ",".join("(" + _refs(grid[i].tolist()) + ")" for i in range(10))
+        row_refs = ",".join("(" + _refs(grid[i].tolist()) + ")" for i in range(10))
         w = ",".join("(" + ",".join([wi] * nv) + ")" for wi in o.reals(CIRCLE_WEIGHTS))
         surface = o.add(
-            f"(BOUNDED_SURFACE()B_SPLINE_SURFACE(3,3,({rows}),.UNSPECIFIED.,.T.,.F.,.F.)"
+            f"(BOUNDED_SURFACE()B_SPLINE_SURFACE(3,3,({row_refs}),.UNSPECIFIED.,.T.,.F.,.F.)"
             f"B_SPLINE_SURFACE_WITH_KNOTS((4,2,2,2,4),{v_mults},(0.,0.25,0.5,0.75,1.),{v_knots},.UNSPECIFIED.)"
             f"GEOMETRIC_REPRESENTATION_ITEM()RATIONAL_B_SPLINE_SURFACE(({w}))REPRESENTATION_ITEM('')SURFACE())"
         )
