@@ -98,15 +98,18 @@ def test_check_compares_a_solid_that_is_no_tube_and_says_so(tmp_path, capsys, er
     assert "course_00: 0 planar faces normal to X, not the two end caps of a course" in line, line
 
 
-def test_a_kernel_failure_in_the_comparison_is_a_failed_check(built, monkeypatch, capsys, error_line) -> None:
+def test_a_kernel_failure_in_the_comparison_is_a_failed_check(tmp_path, monkeypatch, capsys, error_line) -> None:
     """The kernel failing to cut a solid is a failure of the check (exit 1, named), not an internal error."""
+    import knitcad
     from knitcad.cad import _occ
     from knitcad.errors import CadError
+
+    step = knitcad.build("kp").write_step(tmp_path / "kp.step")  # one course: no pair to intersect
 
     def fail(*_args: object) -> None:
         raise CadError("plane section failed")
 
     monkeypatch.setattr(_occ, "section_centre", fail)
-    assert main(["check", str(built.out / "fabric.step"), "--pattern", "paper", "--quiet"]) == 1
+    assert main(["check", str(step), "--pattern", "kp", "--quiet"]) == 1
     line = error_line(capsys.readouterr().err)
     assert "cannot compare the solids with pattern" in line and "plane section failed" in line, line

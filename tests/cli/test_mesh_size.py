@@ -39,6 +39,31 @@ def test_a_mesh_too_large_is_refused_before_any_work(options, tmp_path, capsys, 
     assert not out.exists()
 
 
+def test_a_forced_mesh_that_runs_out_of_memory_is_a_failure_with_its_report(tmp_path) -> None:
+    """--element-size 1e-9 forced past the estimate: exit 1 and a failed report.json naming the stage.
+
+    Before: ``internal error: MemoryError: Unable to allocate 942. GiB`` (exit 1), no report.
+    """
+    import json
+    import resource
+
+    def limited() -> None:  # the allocation fails whatever the machine's memory and overcommit
+        resource.setrlimit(resource.RLIMIT_AS, (6 * 2**30, 6 * 2**30))
+
+    out = tmp_path / "D"
+    argv = ["mesh", "kp;pk", "--element-size", "1e-9", "--force-size", "--load", "none", "--out", str(out)]
+    r = subprocess.run(
+        [sys.executable, "-m", "knitcad", *argv], capture_output=True, text=True, timeout=600, preexec_fn=limited
+    )
+    assert r.returncode == 1, r.stderr[-1000:]
+    last = r.stderr.rstrip().splitlines()[-1]
+    assert last.startswith("knitcad: error: out of memory in stage mesh") and f"kept in {out}: report.json" in last
+    assert "internal error" not in r.stderr and "Traceback" not in r.stderr
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["status"] == "failed" and rep["failure"]["stage"] == "mesh" and rep["files"] == ["report.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["report.json"]
+
+
 def test_the_mesh_estimate_bounds_a_real_mesh_from_above(tmp_path) -> None:
     """Hexahedra of kp;pk at 8 and 16 around: the estimate at or above the nodes made, within three times."""
     from knitcad.fea.options import MeshOptions
