@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import GeometryError, UsageError
 from ..geometry.periodic import Periods
+from ..input_files import regular_file
 from ..io.atomic import dumps
 from ..params import DEFAULT_TOLERANCES
 from .common import fmt, params_from, pattern_from, short_failures, table
@@ -26,9 +28,10 @@ def register(sub: Any, shared: SharedOptions) -> None:
         help="check a STEP file: one valid closed solid per course, no interference",
         description="Read FILE.step and check that it holds one valid, closed solid per course of "
         "the pattern (named course_00, course_01, ... if named), then run a boolean "
-        "common between every two solids whose bounding boxes overlap. Prints a table; "
-        "exits 1 if anything fails. The geometry comes from the file; the radius sets the "
-        "overlap depth criterion, and with --periodic the pattern and spacings give the periods.",
+        "common between every two solids whose bounding boxes overlap. The solids are compared with the "
+        "pattern and parameters given: each course's end caps on x = 0 and x = n W at y = j C, of radius R, and "
+        "every stitch's head on the side its pattern puts it (with --periodic: the cut planes a period apart). "
+        "Prints a table; exits 1 if anything fails, naming what differs.",
     )
     c.add_argument("file", metavar="FILE.step", help="the STEP file to check")
     c.add_argument(
@@ -50,8 +53,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     path = Path(args.file)
     if path.is_dir():
         raise UsageError(f"{path} is a directory: give the STEP file to check (e.g. {path / 'fabric.step'})")
-    if not path.is_file():
-        raise UsageError(f"{path}: no such file")
+    regular_file(path, "STEP file", sys.maxsize)  # a FIFO or device is refused by name, before it is opened
     try:
         with open(path, "rb") as fh:
             head = fh.read(64)
@@ -72,6 +74,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             periods=Periods(pattern.n_cols * params.wale_spacing, pattern.n_rows * params.course_spacing)
             if args.periodic
             else None,
+            pattern=pattern,
+            params=params,
         )
     except StepReadError as exc:  # the file could not be read as STEP at all
         raise UsageError(str(exc)) from None

@@ -11,6 +11,7 @@ from ..errors import UsageError
 from ..sizing import Stage
 from .common import build_from, check_workers, executor_from, gap_summary, params_from, pattern_from, refuse_oversize
 from .progress import ProgressPrinter
+from .staging import check_out_dir
 
 if TYPE_CHECKING:
     from .options import SharedOptions
@@ -41,8 +42,8 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     quiet = getattr(args, "quiet", False)
     params = params_from(args)
     pattern = pattern_from(args)
-    target = _writable(Path(args.out), "preview.png")
-    page = _writable(Path(args.html), "fabric.html") if args.html else None
+    target = _writable(check_out_dir(args.out), "preview.png")
+    page = _writable(check_out_dir(args.html, "--html"), "fabric.html") if args.html is not None else None
     check_workers(args)
     refuse_oversize(args, pattern, (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.PREVIEW))
     progress = ProgressPrinter(err, quiet=quiet)

@@ -18,6 +18,7 @@ from .cuts import (
     edge_points,
     inside,
     planar_face_records,
+    section_centre,
     split_by_planes,
     translated,
 )
@@ -46,7 +47,15 @@ from .shapes import (
     solids,
     volume,
 )
-from .tessellation import MESH_ANGLE, WELD_FRACTION, Triangulation, closed_mesh_fault, mesh_volume, triangulate
+from .tessellation import (
+    MESH_ANGLE,
+    WELD_FRACTION,
+    Triangulation,
+    closed_mesh_fault,
+    mesh_extent,
+    mesh_volume,
+    triangulate,
+)
 
 __all__ = [
     "GPROP_EPS",
@@ -71,12 +80,14 @@ __all__ = [
     "free_edge_count",
     "inside",
     "is_valid",
+    "mesh_extent",
     "mesh_volume",
     "pipe_solid",
     "planar_face_records",
     "planar_faces",
     "quiet_occt",
     "rough_bounding_box",
+    "section_centre",
     "self_interference_faults",
     "shape_from_bytes",
     "shape_to_bytes",

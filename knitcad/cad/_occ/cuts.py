@@ -92,19 +92,51 @@ class PlanarFace:
 
 
 def planar_face_records(shape: TopoDS_Shape, eps: float = GPROP_EPS) -> list[PlanarFace]:
-    """Every planar face of ``shape`` with its plane, centroid and area."""
+    """Every planar face of ``shape`` with its plane, centroid and area.
+
+    Raises
+    ------
+    CadError
+        The kernel could not read a face's plane or measure it.
+    """
     out = []
     for f in planar_faces(shape):
-        pln = BRepAdaptor_Surface(f).Plane()
+        props = GProp_GProps()
+        try:
+            pln = BRepAdaptor_Surface(f).Plane()
+            BRepGProp.SurfaceProperties_s(f, props, eps)
+        except Standard_Failure as exc:
+            raise CadError(f"cannot measure a planar face: {exc}") from exc
         d = pln.Axis().Direction()
         n = np.array([d.X(), d.Y(), d.Z()])
         o = pln.Location()
-        props = GProp_GProps()
-        BRepGProp.SurfaceProperties_s(f, props, eps)
         c = props.CentreOfMass()
         centroid = np.array([c.X(), c.Y(), c.Z()])
         out.append(PlanarFace(f, n, float(n @ np.array([o.X(), o.Y(), o.Z()])), centroid, float(props.Mass())))
     return out
+
+
+def section_centre(shape: TopoDS_Shape, point: FloatArray, normal: FloatArray) -> FloatArray | None:
+    """The centre of ``shape``'s section by a plane (the centroid of the section's edges), or None if it misses.
+
+    For a tube cut across, the section is about an ellipse: the centroid of its
+    boundary is the centre of the yarn where it crosses the plane.
+    """
+    from OCP.BRepAlgoAPI import BRepAlgoAPI_Section
+
+    plane = gp_Pln(gp_point(point), gp_Dir(*map(float, normal)))
+    try:
+        section = BRepAlgoAPI_Section(shape, plane, True)
+    except Standard_Failure as exc:
+        raise CadError(f"plane section failed: {exc}") from exc
+    if not section.IsDone():
+        raise CadError("plane section failed")
+    props = GProp_GProps()
+    BRepGProp.LinearProperties_s(section.Shape(), props)
+    if props.Mass() <= 0.0:
+        return None
+    c = props.CentreOfMass()
+    return np.array([c.X(), c.Y(), c.Z()])
 
 
 def edge_points(shape: TopoDS_Shape, per_edge: int = 32) -> FloatArray:
