@@ -9,6 +9,7 @@ from typing import TextIO
 #: API progress stage -> label shown to the user.
 STAGE_LABELS = {
     "cells": "cells",
+    "cad kernel": "CAD kernel",
     "relax": "relax",
     "certificate": "interference: centrelines",
     "booleans": "interference: booleans",
@@ -19,6 +20,7 @@ STAGE_LABELS = {
     "mesh": "mesh",
     "calculix": "calculix",
     "preview": "preview",
+    "layout": "layout: ends, radius, stitches",
 }
 
 
