@@ -19,7 +19,7 @@ worker) plus the measured start-up of a cluster run: what a cluster of N
 one-core machines would give by the same measure. Writes JSON and a PNG;
 prints the table and the load average before and after.
 
-    python scripts/bench_sweep.py [--json docs/bench_sweep.json] [--plot docs/bench_sweep.png] [--workers 1 2]
+    python scripts/bench_sweep.py [--json docs/data/bench_sweep.json] [--plot docs/figures/bench_sweep.png] [--workers 1 2]
 """
 
 from __future__ import annotations
@@ -97,19 +97,16 @@ def serial_child(study_json: str, out: Path) -> None:
 def serial(out: Path) -> tuple[float, list[dict]]:
     out.mkdir(parents=True)
     t0 = time.perf_counter()
-    code = (
-        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); import bench_sweep; "
-        f"bench_sweep.serial_child({json.dumps(STUDY)!r}, __import__('pathlib').Path({str(out)!r}))"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True)
+    # This script again, in a fresh process (knitcad from the installed package, nothing put on sys.path).
+    subprocess.run([sys.executable, __file__, "--serial-child", json.dumps(STUDY), str(out)], check=True)
     wall = time.perf_counter() - t0
     return wall, json.loads((out / "rows.json").read_text())
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", default="docs/bench_sweep.json")
-    ap.add_argument("--plot", default="docs/bench_sweep.png")
+    ap.add_argument("--json", default="docs/data/bench_sweep.json")
+    ap.add_argument("--plot", default="docs/figures/bench_sweep.png")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--patterns", nargs="+", default=STUDY["grid"]["pattern"], help="(a quicker check: fewer patterns)")
     a = ap.parse_args()
@@ -215,4 +212,7 @@ def plot(summary: dict, path: Path) -> None:
 
 
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["--serial-child"]:
+        serial_child(sys.argv[2], Path(sys.argv[3]))
+        raise SystemExit(0)
     raise SystemExit(main())

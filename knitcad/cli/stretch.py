@@ -9,14 +9,14 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 from ..errors import KnitcadError, ParameterError, UsageError
 from ..sizing import Stage
-from .common import build_from, check_size, check_workers, executor_from, failed_report, params_from, pattern_from
+from .common import build_from, check_workers, executor_from, failed_report, params_from, pattern_from, refuse_oversize
 from .progress import ProgressPrinter
 from .staging import StagedOutput, keep_failure
 
 if TYPE_CHECKING:
     from ..api import FabricModel
     from ..rod.stretch import StretchResult
-    from .parser import SharedOptions
+    from .options import SharedOptions
 
 #: Load names as ``knitcad mesh`` spells them (kept here so that parsing imports no model code;
 #: :mod:`knitcad.rod.loads` is the rod model's one list and the tests hold the two equal).
@@ -192,7 +192,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     params = params_from(args)
     pattern = pattern_from(args)
     check_workers(args)
-    check_size(args, pattern, (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.STRETCH))
+    refuse_oversize(args, pattern, (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.STRETCH))
     progress = ProgressPrinter(err, quiet=quiet)
     t_start = time.perf_counter()
     from ..rod.outputs import write_all, write_curve, write_curve_png, write_report

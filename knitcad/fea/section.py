@@ -6,14 +6,14 @@ and its interior filled by transfinite (Coons) interpolation, surrounded by
 of 4, at least 8). The core size, the bulge, the spacing along the core sides
 and the number of rings are chosen by a small search (:func:`section_layout`)
 that maximizes the smallest corner scaled Jacobian over the square root of
-the largest aspect ratio and the fourth root of the cell-area ratio.
+the largest aspect ratio and the fourth root of the quad-area ratio.
 
 For quadratic elements (``order=2``) the same grid is refined once: mid-edge
 nodes of the ring edges on the circle lie on the circle at the arc midpoints,
 so the discrete boundary deviates from the circle by about 0.0008 R at 8
 around (0.0006 mm at R = 0.75 mm) instead of the polygon's R (1 - cos(pi/N)).
 
-Coordinates are of the unit disc; the sweep scales them by the yarn radius.
+Coordinates are of the unit disc; the extrusion scales them by the yarn radius.
 Pure numpy.
 """
 
@@ -27,9 +27,9 @@ import numpy as np
 
 from .._types import FloatArray
 from ..errors import ParameterError
+from .element_types import check_around
 
 __all__ = [
-    "MIN_AROUND",
     "SectionLayout",
     "SectionMesh",
     "quad4_shape",
@@ -38,9 +38,6 @@ __all__ = [
     "section_mesh",
     "section_properties",
 ]
-
-#: The fewest element edges on the circle (4 core cells, one ring of 8).
-MIN_AROUND = 8
 
 
 @dataclass(frozen=True)
@@ -81,7 +78,7 @@ class SectionMesh:
     xy : (p, 2) float
         Node coordinates.
     quads : (q, 4) int
-        Corner nodes of each cell, counter-clockwise (seen from +T).
+        Corner nodes of each quad, counter-clockwise (seen from +T).
     mid : (q, 4) int
         Mid-edge nodes of edges 01, 12, 23, 30 (order 2), else -1.
     outer : (b,) int
@@ -208,7 +205,7 @@ def _build(layout: SectionLayout, order: int) -> SectionMesh:
                 outer.append(len(quads) - 1)
     quad_arr = np.array(quads, dtype=np.int64)
     mid = np.array(mids, dtype=np.int64) if r == 2 else np.full_like(quad_arr, -1)
-    if r == 2:  # drop the cell centres of the refined grid, which no element uses
+    if r == 2:  # drop the quad centres of the refined grid, which no element uses
         used = np.unique(np.concatenate([quad_arr.ravel(), mid.ravel()]))
         remap = np.full(pts.shape[0], -1, dtype=np.int64)
         remap[used] = np.arange(used.size)
@@ -222,11 +219,6 @@ def _build(layout: SectionLayout, order: int) -> SectionMesh:
         outer=np.array(outer, dtype=np.int64),
         corner_nodes=np.unique(quad_arr),
     )
-
-
-def _check_around(around: int) -> None:
-    if isinstance(around, bool) or not isinstance(around, (int, np.integer)) or around < MIN_AROUND or around % 4:
-        raise ParameterError(f"around must be a multiple of 4 and at least {MIN_AROUND}, got {around!r}")
 
 
 @lru_cache(maxsize=32)
@@ -251,7 +243,7 @@ def section_layout(around: int, layers: int | None = None) -> SectionLayout:
     ParameterError
         ``around`` is not a multiple of 4 of at least 8, or ``layers`` < 1.
     """
-    _check_around(around)
+    check_around(around)
     if layers is not None and layers < 1:
         raise ParameterError(f"layers must be at least 1, got {layers!r}")
     best: tuple[float, SectionLayout] | None = None
@@ -320,7 +312,7 @@ def quad8_shape(xi: float, eta: float) -> tuple[FloatArray, FloatArray]:
 def section_properties(section: SectionMesh) -> tuple[float, float]:
     """Area and second moment of area (about a diameter) of the discrete unit section.
 
-    Integrated with the cells' own shape functions (4 x 4 Gauss points): the
+    Integrated with the quads' own shape functions (4 x 4 Gauss points): the
     polygon for ``order`` 1, the curved serendipity cells for ``order`` 2.
     The circle's values are pi and pi / 4.
     """

@@ -125,14 +125,14 @@ def tiled_paths(state: RodState, tiles: int = 3) -> list[YarnPath]:
 
 
 def write_preview(path: str | os.PathLike[str], state: RodState, result: StretchResult) -> Path:
-    """The state's cell tiled 3 x 3, as ``build --periodic`` shows a cell (:func:`knitcad.io.preview.render_preview`)."""
-    from ..io.preview import preview_title, render_preview
+    """The state's cell tiled 3 x 3, as ``build --periodic`` shows a cell (:func:`knitcad.io.preview.write_preview`)."""
+    from ..io.preview import preview_title, write_preview
 
     fabric = state.centrelines
     rows = [row * 3 for row in fabric.pattern.to_string().split(";")] * 3
     label, numbers = preview_title(fabric.pattern, fabric.params).split("\n", 1)
     heading = f"{label}, {result.options.load} at strain {state.strain:.4g} (rod model), tiled 3 x 3\n{numbers}"
-    render_preview(tiled_paths(state), fabric.params.yarn_radius, rows, path, title=heading)
+    write_preview(tiled_paths(state), fabric.params.yarn_radius, rows, path, title=heading)
     return Path(path)
 
 

@@ -12,7 +12,6 @@ interrupt (or the worker's death) leaves nothing behind.
 
 from __future__ import annotations
 
-import inspect
 import os
 import socket
 import time
@@ -21,8 +20,8 @@ from typing import TYPE_CHECKING, Any
 
 from .._types import Progress
 from .._version import __version__
+from ..api.formats import FORMATS
 from ..io.atomic import write_json
-from ..io.formats import FORMAT_WRITERS
 from ..io.report import failure_report, failure_section
 from .folders import DONE, FAILED, MARKER_FORMAT, CaseFolder
 from .results import case_row
@@ -56,7 +55,7 @@ class CaseTask:
     rerun : bool
         Replace a case completed by an earlier run.
     use_cache : bool
-        Read and write the cell cache.
+        Read and write the unit-cell cache.
     """
 
     case: Case
@@ -204,25 +203,20 @@ def _write_outputs(
     sections: dict[str, Any],
     track: Progress,
 ) -> dict[str, Any] | None:
-    """Run the stages ``outputs`` asks for and write their files; return the FEA columns (None: no solver)."""
-    if outputs.needs_solids:
-        track("solids", 0, 1)
-        _ = model.solids
-    if outputs.check:
-        track("interference", 0, 1)
-        model.interference(strict=outputs.strict_cad).raise_if_failed()
-    track("export", 0, 1)
-    for name in outputs.formats:
-        filename, writer = FORMAT_WRITERS[name]
-        writer(model, folder.path(filename))
-    if outputs.preview:
-        track("preview", 0, 1)
-        model.render_preview(folder.path("preview.png"))
+    """Run the stages ``outputs`` asks for and write their files; return the FEA columns (None: no solver).
+
+    The build's own files go through the one writer of a build's outputs
+    (:func:`knitcad.api.outputs.write_build_outputs`); the case writes its
+    report.json itself afterwards, with the mesh and any failure in it.
+    """
+    from ..api.outputs import write_build_outputs
+
+    write_build_outputs(model, folder.folder, outputs.build_outputs, progress=track, report=False)
     if outputs.mesh is None:
         return None
     options = outputs.mesh_options
-    if "step" in outputs.formats and "step_path" in inspect.signature(model.mesh).parameters:
-        options["step_path"] = folder.path(FORMAT_WRITERS["step"][0])
+    if "step" in outputs.formats:
+        options["step_path"] = folder.path(FORMATS["step"].filename)
     track("mesh", 0, 1)
     if outputs.run_ccx:
         track("calculix", 0, 1)
@@ -234,15 +228,15 @@ def _write_outputs(
         return fea
     model.timings["calculix"] = run.calculix.wall_time
     sections["calculix"] = run.calculix_section()
-    fea.update(_tension(run))
+    fea.update(_curve_columns(run))
     return fea
 
 
-def _tension(run: MeshRun) -> dict[str, Any]:
+def _curve_columns(run: MeshRun) -> dict[str, Any]:
     """Initial stiffness (N per unit strain), final force (N) and strain of the run's force-strain curve.
 
-    The curve exists for the tension load cases (``tension-course``,
-    ``tension-wale``); the small step gives none, and then no FEA columns.
+    A load case with a curve gives them (the tension tests); one without
+    (the small step) gives no FEA columns.
     """
     c = run.curve
     if c is None or c.strain.size < 2:

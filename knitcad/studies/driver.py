@@ -120,9 +120,9 @@ class SweepOutcome:
 
 def _worker_version() -> str:
     """Return the version of knitcad in a worker (run there by ``client.run``)."""
-    import knitcad
+    from .._version import __version__ as worker_version
 
-    return knitcad.__version__
+    return worker_version
 
 
 def _check_workers(client: Any) -> None:
@@ -238,7 +238,7 @@ def run_study(
     rerun : bool
         Run every case again, even those complete in ``DIR``.
     use_cache : bool
-        Read and write the cell cache.
+        Read and write the unit-cell cache.
     force_size : bool
         Accept cases the size estimate refuses.
     progress : callable, optional
@@ -366,7 +366,7 @@ def sweep(
     rerun : bool
         Run the complete cases again too.
     use_cache : bool
-        Read and write the cell cache.
+        Read and write the unit-cell cache.
     force_size : bool
         Accept cases the size estimate refuses.
     progress : callable, optional
