@@ -191,15 +191,52 @@ STABILITY_THRESHOLD = 1e-9
 
 
 def _unstable_direction(ev: Evaluation, free: IntArray) -> FloatArray | None:
-    """The eigenvector of the free Hessian's most negative eigenvalue, or None if it is positive semi-definite."""
+    """The eigenvector of the free Hessian's most negative eigenvalue, or None if it is positive semi-definite.
+
+    First a sparse LDL^T factorization of H + tau I (tau the threshold below, times the largest
+    diagonal entry): all its pivots positive means no eigenvalue below -tau, the common case,
+    at the cost of one Newton factorization (a dense eigen-decomposition of every equilibrium cost
+    8 s at 3000 unknowns). Only otherwise the eigenvector: dense for up to :data:`DENSE_EIGEN`
+    unknowns, else Lanczos (ARPACK, smallest algebraic).
+    """
     H = ev.hessian
-    if H is None or free.size > 4000:
+    if H is None or free.size == 0:
         return None
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
     from threadpoolctl import threadpool_limits
 
-    Hf = np.asarray(H[free][:, free].toarray())
-    with threadpool_limits(limits=1, user_api="blas"):
-        w, V = np.linalg.eigh(0.5 * (Hf + Hf.T))
-    if w[0] >= -STABILITY_THRESHOLD * float(np.abs(np.diag(Hf)).max()):
+    Hf = H[free][:, free].tocsc()
+    scale = float(np.abs(Hf.diagonal()).max())
+    if scale <= 0.0:
         return None
-    return np.asarray(V[:, 0])
+    tau = STABILITY_THRESHOLD * scale
+    try:
+        lu = spla.splu(
+            (Hf + sp.identity(free.size, format="csc") * tau).tocsc(),
+            permc_spec="MMD_AT_PLUS_A",
+            diag_pivot_thresh=0.0,
+            options={"SymmetricMode": True},
+        )
+        if np.all(lu.perm_r == lu.perm_c) and np.all(lu.U.diagonal() > 0.0):
+            return None
+    except RuntimeError:  # exactly singular at -tau: an eigenvalue there, look at it
+        pass
+    with threadpool_limits(limits=1, user_api="blas"):
+        if free.size <= DENSE_EIGEN:
+            Hd = np.asarray(Hf.toarray())
+            w, V = np.linalg.eigh(0.5 * (Hd + Hd.T))
+            lam, vec = float(w[0]), np.asarray(V[:, 0])
+        else:
+            try:
+                w, V = spla.eigsh(0.5 * (Hf + Hf.T), k=1, which="SA", maxiter=20 * free.size, tol=1e-8)
+            except spla.ArpackNoConvergence:
+                return None
+            lam, vec = float(w[0]), np.asarray(V[:, 0])
+    if lam >= -tau:
+        return None
+    return vec
+
+
+#: Free unknowns up to which the unstable direction is found by a dense eigen-decomposition.
+DENSE_EIGEN = 4000

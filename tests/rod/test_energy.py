@@ -100,6 +100,25 @@ def test_curvature_kernel_derivatives() -> None:
         assert_allclose((gp - gm) / (2 * h), H[:, i], rtol=1e-5, atol=1e-7)
 
 
+def test_bending_mismatch_jets_match_the_complex_step() -> None:
+    """The as-built bending mismatch: value and gradient of the jets equal the complex step's (exact to
+    rounding), the Hessian equals central differences of that gradient to their 1e-9 accuracy."""
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        d1, d2 = 3.0 * rng.standard_normal(3), 2.0 * rng.standard_normal(3)
+        t0 = 0.7 * _unit(rng.standard_normal(3)) + 0.3 * _unit(d1)
+        k0v = 0.1 * rng.standard_normal(3)
+        f, g, H, f_cs, g_cs, H_fd = kernels.elastic.mismatch_derivatives(d1, d2, _unit(t0), k0v)
+        assert math.isclose(f, f_cs, rel_tol=1e-13)
+        assert_allclose(g, g_cs, rtol=1e-12, atol=1e-14 * np.abs(g_cs).max())
+        assert_allclose(H, H_fd, rtol=0, atol=1e-8 * np.abs(H_fd).max())
+        assert_allclose(H, H.T, atol=0)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
 def _two_yarns(angle: float, gap: float, length: float = 20.0, n: int = 41):
     """Two straight yarns through the origin at ``angle`` in XY, ``2R - gap``... apart in Z: nodes, windows."""
     s = np.linspace(-length / 2, length / 2, n)

@@ -37,6 +37,22 @@ def _point(P, w):
 
 
 @njit(cache=True)
+def _to_chord(x, a, b):
+    """Distance from x to the straight segment a-b."""
+    ab2 = 0.0
+    ax = 0.0
+    for d in range(3):
+        ab2 += (b[d] - a[d]) ** 2
+        ax += (x[d] - a[d]) * (b[d] - a[d])
+    t = ax / ab2 if ab2 > 0.0 else 0.0
+    t = min(max(t, 0.0), 1.0)
+    g2 = 0.0
+    for d in range(3):
+        g2 += (x[d] - a[d] - t * (b[d] - a[d])) ** 2
+    return np.sqrt(g2)
+
+
+@njit(cache=True)
 def _foot(x, Pb, iterations, seed):
     """Return (t, stationary) for the closest point of segment Pb (4, 3) to x within [0, 1].
 
@@ -110,6 +126,10 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
     # Bezier-hull boxes of every segment; candidate pairs closer than 2 R in every axis.
     lo = np.empty((S, 3))
     hi = np.empty((S, 3))
+    ch0 = np.empty((S, 3))
+    ch1 = np.empty((S, 3))
+    dev = np.empty(S)
+    bz = np.empty((4, 3))
     P = np.empty((4, 3))
     for s in range(S):
         for j in range(4):
@@ -123,6 +143,12 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
             b3 = P[2, d]
             lo[s, d] = min(min(b0, b1), min(b2, b3))
             hi[s, d] = max(max(b0, b1), max(b2, b3))
+            ch0[s, d] = b0
+            ch1[s, d] = b3
+            bz[1, d] = b1
+            bz[2, d] = b2
+        # The segment lies in the hull of its Bezier points, so within dev of its chord b0-b3.
+        dev[s] = max(_to_chord(bz[1], ch0[s], ch1[s]), _to_chord(bz[2], ch0[s], ch1[s]))
     pairs = box_pairs(lo, hi, D)
     w0s = np.empty((K, 4))
     for i in range(K):
@@ -140,6 +166,13 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
     energy = 0.0
     Pa = np.empty((4, 3))
     Pb = np.empty((4, 3))
+    x = np.empty(3)
+    r = np.empty(3)
+    Jw = np.empty(8)
+    c1 = np.empty(3)
+    c2 = np.empty(3)
+    Fzt = np.empty(24)
+    gG = np.empty(24)  # grad of G = |r|^2 / 2
     for k in range(pairs.shape[0] * 2):
         if k < pairs.shape[0]:
             sa, sb = pairs[k, 0], pairs[k, 1]
@@ -157,13 +190,16 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
         used = False
         seed = -1.0
         for i in range(K):
-            x = _point(Pa, w0s[i])
-            # Quick rejection: the sample farther than 2 R from b's box.
-            far = False
             for d in range(3):
-                if x[d] < lo[sb, d] - D or x[d] > hi[sb, d] + D:
-                    far = True
-            if far:
+                x[d] = w0s[i, 0] * Pa[0, d] + w0s[i, 1] * Pa[1, d] + w0s[i, 2] * Pa[2, d] + w0s[i, 3] * Pa[3, d]
+            # Quick rejection: the sample 2 R or farther from b's box (which holds the segment).
+            gap2 = 0.0
+            for d in range(3):
+                if x[d] < lo[sb, d]:
+                    gap2 += (lo[sb, d] - x[d]) ** 2
+                elif x[d] > hi[sb, d]:
+                    gap2 += (x[d] - hi[sb, d]) ** 2
+            if gap2 >= D * D or _to_chord(x, ch0[sb], ch1[sb]) - dev[sb] >= D:
                 seed = -1.0
                 continue
             t, stationary = _foot(x, Pb, 30, seed)
@@ -174,11 +210,9 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
             wb0 = basis(t, 0)
             wb1 = basis(t, 1)
             wb2 = basis(t, 2)
-            y = _point(Pb, wb0)
-            r = np.empty(3)
             g2 = 0.0
             for d in range(3):
-                r[d] = x[d] - y[d]
+                r[d] = x[d] - (wb0[0] * Pb[0, d] + wb0[1] * Pb[1, d] + wb0[2] * Pb[2, d] + wb0[3] * Pb[3, d])
                 g2 += r[d] * r[d]
             if g2 >= D * D:
                 continue
@@ -201,12 +235,9 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
             if not hessian:
                 continue
             # z = (P_a (12), P_b (12)); r = J z with J = [wa (x) I, -wb (x) I].
-            Jw = np.empty(8)
             for j in range(4):
                 Jw[j] = w0s[i, j]
                 Jw[4 + j] = -wb0[j]
-            c1 = np.empty(3)
-            c2 = np.empty(3)
             for d in range(3):
                 c1[d] = wb1[0] * Pb[0, d] + wb1[1] * Pb[1, d] + wb1[2] * Pb[2, d] + wb1[3] * Pb[3, d]
                 c2[d] = wb2[0] * Pb[0, d] + wb2[1] * Pb[1, d] + wb2[2] * Pb[2, d] + wb2[3] * Pb[3, d]
@@ -214,14 +245,12 @@ def contact_energy(nodes, window, yarn, pos, active, st, sw, R, Estar, separatio
             for d in range(3):
                 Ftt += c1[d] * c1[d] - r[d] * c2[d]
             # F_zt = -(J^T C_b') - [0; wb' (x) r]   (24,)
-            Fzt = np.empty(24)
             for j in range(8):
                 for d in range(3):
                     Fzt[3 * j + d] = -Jw[j] * c1[d]
             for j in range(4):
                 for d in range(3):
                     Fzt[12 + 3 * j + d] -= wb1[j] * r[d]
-            gG = np.empty(24)  # grad of G = |r|^2 / 2
             for j in range(8):
                 for d in range(3):
                     gG[3 * j + d] = Jw[j] * r[d]

@@ -145,6 +145,140 @@ def _mismatch2(d1, d2, t0, k0v, g, H):
     return f
 
 
+# Second-order forward differentiation ("jets") of the bending mismatch: each intermediate is a row of
+# a workspace, (value, gradient (6), Hessian (6 x 6) row-major) over D = (d1, d2). The complex-step
+# version above (_mismatch2) took 78 evaluations a Gauss point and was the elastic kernel's cost
+# (jersey 16 x 16 as-built: 1.3 s of a 2.0 s evaluation); the jets give the same value and gradient
+# and the exact Hessian in one pass (tests/rod/test_energy.py holds the two equal).
+_JET = 43
+
+
+@njit(cache=True)
+def _jvar(W, o, i, x):
+    """Jet ``o`` = the variable ``i`` (0..5) with value ``x``."""
+    for k in range(_JET):
+        W[o, k] = 0.0
+    W[o, 0] = x
+    W[o, 1 + i] = 1.0
+
+
+@njit(cache=True)
+def _jmul(W, a, b, o):
+    """Jet o = a * b (o may not be a or b)."""
+    va, vb = W[a, 0], W[b, 0]
+    W[o, 0] = va * vb
+    for i in range(6):
+        W[o, 1 + i] = va * W[b, 1 + i] + vb * W[a, 1 + i]
+    for i in range(6):
+        gai, gbi = W[a, 1 + i], W[b, 1 + i]
+        for j in range(6):
+            k = 7 + 6 * i + j
+            W[o, k] = va * W[b, k] + vb * W[a, k] + gai * W[b, 1 + j] + gbi * W[a, 1 + j]
+
+
+@njit(cache=True)
+def _jlin(W, a, ca, b, cb, c0, o):
+    """Jet o = ca a + cb b + c0 (b < 0: no b; o may be a or b)."""
+    for k in range(_JET):
+        x = ca * W[a, k]
+        if b >= 0:
+            x += cb * W[b, k]
+        W[o, k] = x
+    W[o, 0] += c0
+
+
+@njit(cache=True)
+def _jpow(W, a, o, kind):
+    """Jet o = 1 / a (kind 0) or sqrt(a) (kind 1) (o may not be a)."""
+    x = W[a, 0]
+    if kind == 0:
+        f0 = 1.0 / x
+        f1 = -f0 * f0
+        f2 = 2.0 * f0 * f0 * f0
+    else:
+        f0 = np.sqrt(x)
+        f1 = 0.5 / f0
+        f2 = -0.25 / (f0 * x)
+    W[o, 0] = f0
+    for i in range(6):
+        W[o, 1 + i] = f1 * W[a, 1 + i]
+    for i in range(6):
+        for j in range(6):
+            k = 7 + 6 * i + j
+            W[o, k] = f1 * W[a, k] + f2 * W[a, 1 + i] * W[a, 1 + j]
+
+
+@njit(cache=True)
+def _mismatch_jet(d1, d2, t0, k0v, g, H, W):
+    """Value, gradient g (6,) and exact Hessian H (6, 6) of :func:`_mismatch` over D = (d1, d2).
+
+    ``W`` is a workspace of at least 32 jets ((32, 43) float).
+    """
+    U, V = 0, 3  # u = d1 (rows 0-2), v = d2 (rows 3-5)
+    for i in range(3):
+        _jvar(W, U + i, i, d1[i])
+        _jvar(W, V + i, 3 + i, d2[i])
+    T = 6  # scratch
+    Q, M, IQ, IQ2, MQ2, SQ, IS = 8, 9, 10, 11, 12, 13, 14
+    # q = u . u, m = u . v
+    _jmul(W, U, U, Q)
+    for i in range(1, 3):
+        _jmul(W, U + i, U + i, T)
+        _jlin(W, Q, 1.0, T, 1.0, 0.0, Q)
+    _jmul(W, U, V, M)
+    for i in range(1, 3):
+        _jmul(W, U + i, V + i, T)
+        _jlin(W, M, 1.0, T, 1.0, 0.0, M)
+    _jpow(W, Q, IQ, 0)
+    _jmul(W, IQ, IQ, IQ2)
+    _jmul(W, M, IQ2, MQ2)
+    _jpow(W, Q, SQ, 1)
+    _jpow(W, SQ, IS, 0)
+    K, TT = 15, 18  # kappa (3 rows), t (3 rows)
+    for i in range(3):
+        # kappa_i = v_i / q - m u_i / q^2
+        _jmul(W, V + i, IQ, K + i)
+        _jmul(W, MQ2, U + i, T)
+        _jlin(W, K + i, 1.0, T, -1.0, 0.0, K + i)
+        _jmul(W, U + i, IS, TT + i)
+    C, DEN, IDEN, A = 21, 22, 23, 24
+    # c = kappa . t0, den = 1 + t . t0, a = c / den
+    _jlin(W, K, t0[0], K + 1, t0[1], 0.0, C)
+    _jlin(W, C, 1.0, K + 2, t0[2], 0.0, C)
+    _jlin(W, TT, t0[0], TT + 1, t0[1], 1.0, DEN)
+    _jlin(W, DEN, 1.0, TT + 2, t0[2], 0.0, DEN)
+    _jpow(W, DEN, IDEN, 0)
+    _jmul(W, C, IDEN, A)
+    P, F = 25, 28
+    for i in range(3):
+        # p_i = kappa_i - a (t_i + t0_i) - k0v_i
+        _jlin(W, TT + i, 1.0, -1, 0.0, t0[i], T)
+        _jmul(W, A, T, P + i)
+        _jlin(W, K + i, 1.0, P + i, -1.0, -k0v[i], P + i)
+    _jmul(W, P, P, F)
+    for i in range(1, 3):
+        _jmul(W, P + i, P + i, T)
+        _jlin(W, F, 1.0, T, 1.0, 0.0, F)
+    for i in range(6):
+        g[i] = W[F, 1 + i]
+        for j in range(6):
+            H[i, j] = 0.5 * (W[F, 7 + 6 * i + j] + W[F, 7 + 6 * j + i])
+    return W[F, 0]
+
+
+@njit(cache=True)
+def mismatch_derivatives(d1, d2, t0, k0v):
+    """(f, g, H) of the mismatch by jets and by complex step / differences (:func:`_mismatch2`): for tests."""
+    g = np.empty(6)
+    H = np.empty((6, 6))
+    W = np.empty((32, _JET))
+    f = _mismatch_jet(d1, d2, t0, k0v, g, H, W)
+    g2 = np.empty(6)
+    H2 = np.empty((6, 6))
+    f2 = _mismatch2(d1, d2, t0, k0v, g2, H2)
+    return f, g, H, f2, g2, H2
+
+
 @njit(cache=True)
 def elastic_energy(nodes, window, L0, ws, k0, t0, k0v, vector, gt, gw, EA, EI, eps, hessian):
     """Stretching and bending energy of the active segments, their gradients and Hessian.
@@ -181,6 +315,7 @@ def elastic_energy(nodes, window, L0, ws, k0, t0, k0v, vector, gt, gw, EA, EI, e
     d2 = np.empty(3)
     gK = np.empty(6)
     HK = np.empty((6, 6))
+    jets = np.empty((32, _JET))
     for s in range(S):
         for j in range(4):
             for d in range(3):
@@ -212,7 +347,7 @@ def elastic_energy(nodes, window, L0, ws, k0, t0, k0v, vector, gt, gw, EA, EI, e
             # Bending at this Gauss point.
             wq = EI * ws[s, i]
             if vector:
-                K = _mismatch2(d1, d2, t0[s, i], k0v[s, i], gK, HK)
+                K = _mismatch_jet(d1, d2, t0[s, i], k0v[s, i], gK, HK, jets)
                 eb += 0.5 * wq * K
                 f1 = 0.5 * wq
                 kk = 0.0
