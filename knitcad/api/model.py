@@ -391,19 +391,19 @@ class FabricModel:
         return run
 
     def stretch(self, load: str, strain: float | None = None, **options: Any) -> StretchResult:
-        """Stretch the periodic cell with the rod model (:func:`knitcad.rod.stretch.stretch`).
+        """Stretch the fabric with the rod model (:func:`knitcad.rod.stretch.stretch`).
 
-        ``options`` are the other fields of :class:`~knitcad.rod.stretch.StretchOptions`
-        (``steps``, ``reference``, ``youngs_modulus``, ``poisson_ratio``, ``save_at``, ``refine``).
-        Returns the curve, the saved states and the rest lattice; raises
-        :class:`~knitcad.rod.stretch.StretchStopped` (its ``result`` the curve so far) if the run stops early.
+        A periodic cell (``periodic=True``) takes ``free``, ``strain-xx``, ``strain-yy`` and
+        ``strain-xy``; a fabric with free edges ``tension-course`` and ``tension-wale`` (the FE
+        deck's grips). ``options`` are the other fields of :class:`~knitcad.rod.options.StretchOptions`
+        (``steps``, ``reference``, ``youngs_modulus``, ``poisson_ratio``, ``save_at``, ``refine``,
+        ``loop_length``). Returns the curve, the saved states and the rest state; raises
+        :class:`~knitcad.rod.results.StretchStopped` (its ``result`` the curve so far) if the run stops
+        early, :class:`~knitcad.errors.ParameterError` for a load the fabric's kind does not take.
         """
-        from ..errors import ParameterError
         from ..rod.stretch import StretchOptions
         from ..rod.stretch import stretch as rod_stretch
 
-        if not self.periodic:
-            raise ParameterError("stretch needs a periodic cell: build it with periodic=True")
         t0 = time.perf_counter()
         result = rod_stretch(self.yarns, StretchOptions(load=load, strain=strain, **options), progress=self.progress)
         self.timings["stretch"] = time.perf_counter() - t0

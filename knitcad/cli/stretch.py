@@ -1,4 +1,4 @@
-"""``knitcad stretch``: the rod model of a periodic cell stretched quasi-statically (curve, states, report)."""
+"""``knitcad stretch``: the rod model of a periodic cell, or of a fabric with free edges between grips, stretched quasi-statically."""
 
 from __future__ import annotations
 
@@ -19,9 +19,13 @@ if TYPE_CHECKING:
     from .options import SharedOptions
 
 #: Load names as ``knitcad mesh`` spells them (kept here so that parsing imports no model code;
-#: :mod:`knitcad.rod.loads` is the rod model's one list and the tests hold the two equal).
+#: :mod:`knitcad.rod.options` is the rod model's one list and the tests hold the two equal).
 PERIODIC_LOADS = ("free", "strain-xx", "strain-yy", "strain-xy")
-FREE_EDGE_LOADS = ("small", "tension-course", "tension-wale", "none")
+#: The free-edge loads the rod model takes (the FE tension tests' grips).
+EDGE_LOADS = ("tension-course", "tension-wale")
+#: The FE deck's free-edge loads the rod model does not take.
+FE_ONLY_LOADS = ("small", "none")
+FREE_EDGE_LOADS = EDGE_LOADS + FE_ONLY_LOADS
 REFERENCES = ("straight", "as-built")
 DEFAULT_STEPS = 50
 
@@ -32,17 +36,21 @@ def register(sub: Any, shared: SharedOptions) -> None:
         sub,
         "stretch",
         [shared.pattern, shared.params, shared.compute, shared.general],
-        help="stretch a periodic cell with the rod model: stress-strain curve, states, report",
-        description="Build the periodic cell of PATTERN and stretch it with the rod model (each yarn an elastic "
+        help="stretch a periodic cell, or a fabric with edges between grips, with the rod model: curve, states, report",
+        description="Build PATTERN (its periodic cell with --periodic) and stretch it with the rod model (each yarn an elastic "
         "rod, E A and E I from --youngs-modulus and the radius, frictionless Hertz contact between any two parts "
         "of any yarns), quasi-statically from strain 0 to --strain in --steps equal steps, each an equilibrium "
         "(forces below a stated tolerance). --load strain-xx / strain-yy prescribe the stretch of one period and "
         "leave the rest of the lattice free (uniaxial stress), strain-xy the shear with the normal stretches "
-        "held, free relaxes every lattice component (the cell at rest). --reference straight (default): the yarn "
-        "is naturally straight, the cell is first relaxed at zero stress and that rest state is strain 0; "
-        "as-built: the built centrelines are stress-free (as the FE mesh of 'knitcad mesh' is). Writes "
-        "curve.csv, curve.png, yarns.json (and yarns_S.json for each --save-at S), preview.png (and "
-        "preview_S.png) and report.json into --out. A run that stops early keeps report.json and the curve so "
+        "held, free relaxes every lattice component (the cell at rest). Without --periodic, --load tension-course / "
+        "tension-wale pull the fabric with free edges between the grips of 'knitcad mesh' (course: the outer "
+        "half-columns, one fixed, the other moved by S times the width in X; wale: the bottom course's nodes "
+        "below its mid-height fixed, the top course's above its mid-height moved by S times the height in Y). "
+        "--reference straight (the periodic cell's default): the yarn is naturally straight, the cell is first "
+        "relaxed at zero stress and that rest state is strain 0; as-built (the only one with free edges): the "
+        "built centrelines are stress-free (as the FE mesh of 'knitcad mesh' is). Writes curve.csv, curve.png, "
+        "yarns.json (and yarns_S.json for each --save-at S), preview.png (and preview_S.png), fabric.html and "
+        "report.json into --out. A run that stops early keeps report.json and the curve so "
         "far and exits 1; an interrupted run writes nothing.",
         epilog=shared.epilog,
     )
@@ -50,7 +58,8 @@ def register(sub: Any, shared: SharedOptions) -> None:
     s.add_argument(
         "--periodic",
         action="store_true",
-        help="required: PATTERN is one repeat of an infinite fabric (the rod model of fabrics with edges is issue 24)",
+        help="PATTERN is one repeat of an infinite fabric (required by free and the strain-* loads; without it "
+        "PATTERN is a fabric with free edges, for tension-course and tension-wale)",
     )
     g = s.add_argument_group("load")
     g.add_argument(
@@ -58,7 +67,7 @@ def register(sub: Any, shared: SharedOptions) -> None:
         required=True,
         choices=PERIODIC_LOADS + FREE_EDGE_LOADS,
         metavar="LOAD",
-        help="free, strain-xx, strain-yy or strain-xy",
+        help="--periodic: free, strain-xx, strain-yy or strain-xy; free edges: tension-course or tension-wale",
     )
     g.add_argument(
         "--strain", type=float, default=None, metavar="S", help="nominal strain to reach, > 0 (not with --load free)"
@@ -73,8 +82,18 @@ def register(sub: Any, shared: SharedOptions) -> None:
     g.add_argument(
         "--reference",
         choices=REFERENCES,
-        default="straight",
-        help="the yarn's natural shape: straight (default; strain 0 is the relaxed cell) or as-built",
+        default=None,
+        help="the yarn's natural shape: straight (a periodic cell's default; strain 0 is the relaxed cell) or "
+        "as-built (the default and the only choice with free edges)",
+    )
+    g.add_argument(
+        "--loop-length",
+        type=float,
+        default=None,
+        metavar="L",
+        help="yarn length per stitch of the rest state, mm (a periodic cell, reference straight): the built W and "
+        "C are scaled by one factor towards it (Peirce's l = 2C + W + 5.94 d) and the yarn's natural length set "
+        "so that the relaxed cell has loop length L",
     )
     g.add_argument(
         "--save-at",
@@ -91,6 +110,7 @@ def register(sub: Any, shared: SharedOptions) -> None:
         "default 4 (64 a stitch) with --reference straight, 1 (the built polygon) with as-built",
     )
     g.add_argument("--no-preview", action="store_true", help="write no preview images (they take a few seconds each)")
+    g.add_argument("--no-html", action="store_true", help="write no fabric.html (the viewer page with a strain slider)")
     g = s.add_argument_group("yarn material")
     g.add_argument(
         "--youngs-modulus", type=float, default=1000.0, metavar="E", help="Young's modulus, MPa (default 1000)"
@@ -111,18 +131,21 @@ def _save_at(text: str | None) -> tuple[float, ...]:
 
 def _options(args: argparse.Namespace) -> dict[str, Any]:
     """The validated keyword arguments of :meth:`FabricModel.stretch`; a bad value raises UsageError (exit 2)."""
-    if args.load in FREE_EDGE_LOADS:
-        if args.periodic:
-            raise UsageError(
-                f"--load {args.load} is a free-edge load and does not combine with --periodic: a periodic cell takes "
-                f"{', '.join(PERIODIC_LOADS)}"
-            )
+    if args.load in FE_ONLY_LOADS:
         raise UsageError(
-            f"--load {args.load}: the rod model of fabrics with edges is not there yet; stretch a periodic cell "
-            f"with --periodic and --load {' | '.join(PERIODIC_LOADS)}"
+            f"--load {args.load} is the FE deck's alone (knitcad mesh --load {args.load}); the rod model takes "
+            f"{', '.join(PERIODIC_LOADS)} with --periodic and {', '.join(EDGE_LOADS)} without"
         )
-    if not args.periodic:
-        raise UsageError("knitcad stretch needs --periodic: PATTERN is one repeat of an infinite fabric")
+    if args.load in EDGE_LOADS and args.periodic:
+        raise UsageError(
+            f"--load {args.load} is a free-edge load and does not combine with --periodic: a periodic cell takes "
+            f"{', '.join(PERIODIC_LOADS)}"
+        )
+    if args.load in PERIODIC_LOADS and not args.periodic:
+        raise UsageError(
+            f"--load {args.load} needs --periodic (PATTERN one repeat of an infinite fabric); a fabric with free "
+            f"edges takes --load {' | '.join(EDGE_LOADS)}"
+        )
     if args.load == "free":
         if args.strain is not None:
             raise UsageError("--load free prescribes no strain: drop --strain")
@@ -130,6 +153,22 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
         raise UsageError(f"--load {args.load} needs --strain S (a fraction, 0.5 = 50 %)")
     elif not (math.isfinite(args.strain) and args.strain > 0):
         raise UsageError(f"--strain must be a positive number, got {args.strain:g}")
+    if args.load in EDGE_LOADS and args.reference == "straight":
+        raise UsageError(
+            f"--reference straight with --load {args.load}: a frictionless, naturally straight yarn with free ends "
+            "has no rest state (its edge loops unravel); use --reference as-built (the default with free edges) "
+            "or a periodic cell"
+        )
+    if args.loop_length is not None:
+        if not (math.isfinite(args.loop_length) and args.loop_length > 0):
+            raise UsageError(f"--loop-length must be a positive number (mm per stitch), got {args.loop_length:g}")
+        if not args.periodic:
+            raise UsageError("--loop-length sets the rest state of a periodic cell: add --periodic")
+        if args.reference == "as-built":
+            raise UsageError(
+                "--loop-length sets the natural yarn length the relaxed cell takes (--reference straight); with "
+                "as-built the built cell is the rest state: give -W and -C instead"
+            )
     if not (math.isfinite(args.youngs_modulus) and args.youngs_modulus > 0):
         raise UsageError(f"--youngs-modulus must be a positive number (MPa), got {args.youngs_modulus:g}")
     if not (math.isfinite(args.poisson_ratio) and -1.0 < args.poisson_ratio < 0.5):
@@ -151,8 +190,9 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
         "poisson_ratio": args.poisson_ratio,
         "save_at": save_at,
         "refine": args.refine,
+        "loop_length": args.loop_length,
     }
-    from ..rod.stretch import StretchOptions
+    from ..rod.options import StretchOptions
 
     try:
         StretchOptions(**opts)
@@ -164,22 +204,24 @@ def _options(args: argparse.Namespace) -> dict[str, Any]:
 def _summary(result: StretchResult, pattern: str) -> list[str]:
     o = result.options
     last = result.records[-1]
-    comp = o.case.component
+    comp = result.case.component
+    what = "periodic cell" if result.periodic else "free edges"
     lines = [
-        f"knitcad stretch: pattern {pattern}, periodic cell, load {o.load}, reference {o.reference}, "
+        f"knitcad stretch: pattern {pattern}, {what}, load {o.load_name.value}, reference {o.reference}, "
         f"{len(result.records)} states, {result.seconds.get('total', 0.0):.1f} s",
     ]
-    if o.load == "free":
-        rest = result.rest
-        n, m = rest.centrelines.pattern.n_cols, rest.centrelines.pattern.n_rows
-        lines.append(
-            f"  rest: W {rest.lattice[0] / n:.4g} mm, C {rest.lattice[3] / m:.4g} mm, residual {last.residual:.3g} N"
-        )
+    lat = result.rest.lattice
+    if o.load_name.value == "free" and lat is not None:
+        pat = result.rest.centrelines.pattern
+        n, m = pat.n_cols, pat.n_rows
+        lines.append(f"  rest: W {lat[0] / n:.4g} mm, C {lat[3] / m:.4g} mm, residual {last.residual:.3g} N")
     else:
         free = ", ".join(f"{k} {v:.4g}" for k, v in last.free_strains.items())
+        label = "free strains" if result.periodic else "lateral strain"
+        force = "" if result.periodic else f" (grip force {last.measures['force_N']:.5g} N)"
         lines.append(
-            f"  strain {comp} {last.strain:.4g}: stress N_{comp} {last.stress:.5g} N/mm, free strains {free or 'none'}, "
-            f"residual {last.residual:.3g} N"
+            f"  strain {comp} {last.strain:.4g}: stress N_{comp} {last.stress:.5g} N/mm{force}, {label} "
+            f"{free or 'none'}, residual {last.residual:.3g} N"
         )
     lines.append(f"  {result.stop_reason}")
     return lines
@@ -190,6 +232,15 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     quiet = getattr(args, "quiet", False)
     opts = _options(args)
     params = params_from(args)
+    if opts["loop_length"] is not None:
+        # The built cell brought near the asked loop length (W and C by one factor); the relaxation
+        # then sets the yarn's natural length so that the rest state has it exactly.
+        from ..rod.options import loop_length_params
+
+        try:
+            params = loop_length_params(params, opts["loop_length"])
+        except ParameterError as exc:
+            raise UsageError(str(exc)) from None
     pattern = pattern_from(args)
     check_workers(args)
     refuse_oversize(args, pattern, (Stage.RELAX, Stage.CENTRELINE_CHECKS, Stage.STRETCH))
@@ -217,7 +268,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                     f"kept in {staged.out}: {', '.join(p.name for p in kept)}",
                 ]
                 raise
-            names = write_all(staged.folder, result, pattern, previews=not args.no_preview)
+            names = write_all(staged.folder, result, pattern, previews=not args.no_preview, html=not args.no_html)
             written = staged.commit(names)
         except KnitcadError as exc:
             if isinstance(exc, (UsageError, StretchStopped)):

@@ -1,11 +1,12 @@
 """Second checks of a stretch: the stress is the energy's derivative, and the work of the stress is the energy change.
 
 * :func:`derivative_check`: at given states, the stress against the central
-  finite difference (E*(eps + h) - E*(eps - h)) / (2 h) / (n W_0 m C_0) of the
-  equilibrium energy, each E* a fresh equilibrium from the state.
+  finite difference (E*(eps + h) - E*(eps - h)) / (2 h) / A of the equilibrium
+  energy, each E* a fresh equilibrium from the state; A = n W_0 m C_0 for a
+  periodic cell, the gauge length times the width for a fabric with edges
+  (:attr:`~knitcad.rod.results.StretchResult.area`).
 * :func:`work_balance`: along the curve, the trapezoidal work of the stress,
-  n W_0 m C_0 int N d(eps), against E*(eps) - E*(0), on every stretch between
-  snaps.
+  A int N d(eps), against E*(eps) - E*(0), on every stretch between snaps.
 """
 
 from __future__ import annotations
@@ -15,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..knit.assembly import FabricCentrelines
-from .stretch import RodState, StretchResult, equilibrium_at
+from .results import RodState, StretchResult
+from .stretch import equilibrium_at
 
 
 @dataclass(frozen=True)
@@ -46,9 +48,8 @@ class DerivativeCheck:
 
 
 def cell_area(result: StretchResult) -> float:
-    """N W_0 m C_0 = L1x L2y of the rest lattice, mm^2 (the area the stress is per)."""
-    lat = result.rest.lattice
-    return float(lat[0] * lat[3])
+    """The area the stress is per times the strain it is a derivative by, mm^2 (:attr:`StretchResult.area`)."""
+    return result.area
 
 
 def derivative_check(

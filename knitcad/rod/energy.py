@@ -103,6 +103,12 @@ class Reference:
         """The same reference with its natural curvature times ``factor`` (the straightening homotopy)."""
         return replace(self, curvature=factor * self.curvature, curvature_vector=factor * self.curvature_vector)
 
+    def scaled_length(self, factor: float) -> Reference:
+        """The same reference with its natural length times ``factor`` (``--loop-length``): L0, ds0 and the contact weights."""
+        return replace(
+            self, length=factor * self.length, speed=factor * self.speed, sample_speed=factor * self.sample_speed
+        )
+
 
 def samples_per_segment(polygons: list[FloatArray] | tuple[FloatArray, ...], radius: float) -> int:
     """Contact samples per segment: the longest segment over :data:`CONTACT_SPACING` R."""

@@ -22,29 +22,7 @@ import numpy as np
 
 from .._types import FloatArray, IntArray
 from .energy import Evaluation, RodEnergy
-
-
-@dataclass(frozen=True)
-class ForceTolerance:
-    """When an equilibrium is reached.
-
-    Attributes
-    ----------
-    relative : float
-        Largest free force over the state's typical force.
-    absolute : float
-        Floor, N (a state with no force at all, the as-built cell at rest).
-    max_iterations : int
-        Newton iterations allowed.
-    """
-
-    relative: float = 1e-7
-    absolute: float = 1e-9
-    max_iterations: int = 200
-
-    def limit(self, typical: float) -> float:
-        """The largest force accepted, N, for a state whose typical force is ``typical``."""
-        return self.relative * typical + self.absolute
+from .options import ForceTolerance
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,11 @@
-"""The periodic cell's load cases, by the names ``knitcad mesh`` uses, in one place.
+"""What each load of the rod model prescribes: the lattice of a periodic cell, or the grips of a fabric with edges.
 
-Until :mod:`knitcad.loads` (the house issue's ``LoadName``) lands, the names
-are strings here; this module is the only one of the rod package that
-spells them. Each load says which lattice components it prescribes and
-which are free. The lattice is P1 = (L1x, L1y, 0), P2 = (L2x, L2y, 0); L1y
-is always 0 (it removes the rigid rotation about Z, as ``REF_X u2 = 0`` does
-in the FE deck).
+The names and the periodic/free-edge rule are :mod:`knitcad.loads`' (one
+list for the FE deck and the rod model); this module says what a load does
+to the rod's unknowns. The lattice is P1 = (L1x, L1y, 0), P2 = (L2x, L2y, 0);
+L1y is always 0 (it removes the rigid rotation about Z, as ``REF_X u2 = 0``
+does in the FE deck). The grips are those of the FE tension tests
+(:class:`knitcad.fea.loadcases.tension.TensionStep`).
 """
 
 from __future__ import annotations
@@ -13,24 +13,25 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import ParameterError
+from ..loads import LoadName
+from .options import EDGE_LOADS, PERIODIC_LOADS, ROD_LOADS
+
+__all__ = ["EDGE_LOADS", "FREE", "LATTICE", "PERIODIC_LOADS", "GripLoad", "LoadCase", "grip_load", "load_case"]
 
 #: Lattice components, in the order of the unknown vector's tail.
 LATTICE = ("L1x", "L1y", "L2x", "L2y")
 
-#: The periodic load cases (``knitcad mesh --periodic``), and ``free``.
-STRAIN_XX, STRAIN_YY, STRAIN_XY, FREE = "strain-xx", "strain-yy", "strain-xy", "free"
-PERIODIC_LOADS = (FREE, STRAIN_XX, STRAIN_YY, STRAIN_XY)
-#: Free-edge loads of ``knitcad mesh``: not for a periodic cell (issue 24 takes them to the rod model).
-FREE_EDGE_LOADS = ("small", "tension-course", "tension-wale", "none")
+#: The periodic cell at rest.
+FREE = LoadName.FREE
 
 
 @dataclass(frozen=True)
 class LoadCase:
-    """What a load prescribes on the lattice.
+    """What a load prescribes on the lattice of a periodic cell.
 
     Attributes
     ----------
-    name : str
+    name : LoadName
         ``free``, ``strain-xx``, ``strain-yy`` or ``strain-xy``.
     driven : str or None
         The lattice component the strain drives (None for ``free``).
@@ -42,7 +43,7 @@ class LoadCase:
         The macroscopic strains left free, as the curve's columns name them.
     """
 
-    name: str
+    name: LoadName
     driven: str | None
     held: tuple[str, ...]
     component: str
@@ -55,24 +56,89 @@ class LoadCase:
         return tuple(c for c in LATTICE if c not in fixed)
 
 
+@dataclass(frozen=True)
+class GripLoad:
+    """A tension test of a fabric with free edges between the FE deck's two grips.
+
+    ``tension-course`` pulls along X: the control points of the outer half-columns
+    (x < W / 2 and x > n W - W / 2 in the built fabric) are the grips, one fixed, the
+    other moved by S n W_0 in +X, both held in Y and Z. ``tension-wale`` pulls along Y:
+    the bottom course's control points below its mid-height are fixed, the top course's
+    above its mid-height moved by S m C_0 in +Y and held in X and Z.
+
+    Attributes
+    ----------
+    name : LoadName
+        ``tension-course`` or ``tension-wale``.
+    axis : int
+        0 (X) or 1 (Y): the direction of the pull.
+    component : str
+        ``xx`` or ``yy``: the stress's component.
+    lateral : str
+        ``yy`` or ``xx``: the lateral strain the curve reports.
+    """
+
+    name: LoadName
+    axis: int
+    component: str
+    lateral: str
+
+    @property
+    def free_strains(self) -> tuple[str, ...]:
+        """The lateral strain, as the curve's column names it (``strain_yy`` for course tension)."""
+        return (self.lateral,)
+
+
 _CASES = {
-    FREE: LoadCase(FREE, None, (), "-", ("xx", "yy", "xy")),
-    STRAIN_XX: LoadCase(STRAIN_XX, "L1x", (), "xx", ("yy", "xy")),
-    STRAIN_YY: LoadCase(STRAIN_YY, "L2y", (), "yy", ("xx", "xy")),
-    STRAIN_XY: LoadCase(STRAIN_XY, "L2x", ("L1x", "L2y"), "xy", ()),
+    LoadName.FREE: LoadCase(LoadName.FREE, None, (), "-", ("xx", "yy", "xy")),
+    LoadName.STRAIN_XX: LoadCase(LoadName.STRAIN_XX, "L1x", (), "xx", ("yy", "xy")),
+    LoadName.STRAIN_YY: LoadCase(LoadName.STRAIN_YY, "L2y", (), "yy", ("xx", "xy")),
+    LoadName.STRAIN_XY: LoadCase(LoadName.STRAIN_XY, "L2x", ("L1x", "L2y"), "xy", ()),
+}
+_GRIPS = {
+    LoadName.TENSION_COURSE: GripLoad(LoadName.TENSION_COURSE, 0, "xx", "yy"),
+    LoadName.TENSION_WALE: GripLoad(LoadName.TENSION_WALE, 1, "yy", "xx"),
 }
 
 
-def load_case(name: str) -> LoadCase:
-    """Return the load case called ``name``.
+def _name(name: LoadName | str) -> LoadName:
+    try:
+        load = LoadName(name)
+    except ValueError:
+        raise ParameterError(f"load must be one of {', '.join(n.value for n in ROD_LOADS)}, got {name!r}") from None
+    if load not in ROD_LOADS:
+        raise ParameterError(f"load must be one of {', '.join(n.value for n in ROD_LOADS)}, got {name!r}")
+    return load
+
+
+def load_case(name: LoadName | str) -> LoadCase:
+    """Return the periodic cell's load case called ``name``.
 
     Raises
     ------
     ParameterError
-        A free-edge load (which needs a fabric with edges, issue 24) or an unknown name.
+        A free-edge load (which needs a fabric with edges: :func:`grip_load`) or an unknown name.
     """
-    if name in _CASES:
-        return _CASES[name]
-    if name in FREE_EDGE_LOADS:
-        raise ParameterError(f"load {name!r} is a free-edge load; the periodic cell takes {', '.join(PERIODIC_LOADS)}")
-    raise ParameterError(f"load must be one of {', '.join(PERIODIC_LOADS)}, got {name!r}")
+    load = _name(name)
+    if load in EDGE_LOADS:
+        raise ParameterError(
+            f"load {load.value!r} is a free-edge load; the periodic cell takes {', '.join(n.value for n in PERIODIC_LOADS)}"
+        )
+    return _CASES[load]
+
+
+def grip_load(name: LoadName | str) -> GripLoad:
+    """Return the free-edge tension test called ``name``.
+
+    Raises
+    ------
+    ParameterError
+        A periodic cell's load or an unknown name.
+    """
+    load = _name(name)
+    if load not in EDGE_LOADS:
+        raise ParameterError(
+            f"load {load.value!r} is a periodic cell's load; a fabric with free edges takes "
+            f"{', '.join(n.value for n in EDGE_LOADS)}"
+        )
+    return _GRIPS[load]

@@ -1,8 +1,8 @@
-"""The files of a stretch: curve.csv, curve.png, yarns.json per saved state, previews, report.json.
+"""The files of a stretch: curve.csv, curve.png, yarns.json per saved state, previews, fabric.html, report.json.
 
 Writers of :mod:`knitcad.io` do the writing (atomic files, the yarns.json
-document, the tube preview); this module says what goes in them.
-matplotlib is imported only when the plot is drawn.
+document, the tube preview, the viewer page); this module says what goes in
+them. matplotlib is imported only when the plot is drawn.
 """
 
 from __future__ import annotations
@@ -18,22 +18,37 @@ from ..geometry.centreline import YarnPath, course_name
 from ..io.atomic import atomic_write, write_json
 from ..io.curve import write_curve_csv
 from ..io.yarns_json import yarns_document
+from ..knit.assembly import FabricCentrelines
 from ..knit.pattern import Pattern
-from .stretch import MAX_COMPRESSION, MAX_MOVE, RodState, StepRecord, StretchResult
+from .continuation import MAX_COMPRESSION, MAX_MOVE
+from .results import RodState, StepRecord, StretchResult
 
-#: The columns of curve.csv after the free strains.
+#: The columns of curve.csv after the free strains (and a fabric with edges' measures).
 TAIL_COLUMNS = ("energy_N_mm", "residual_N", "max_compression_R", "contacts")
+#: A fabric with edges: the measures of every state, in curve.csv's order after the lateral strain.
+EDGE_COLUMNS = ("fixed_grip_N", "curl_mm", "z_range_mm")
 
 
 def curve_columns(result: StretchResult) -> dict[str, FloatArray]:
-    """The curve's columns by name (units in the names), in order."""
+    """The curve's columns by name (units in the names), in order.
+
+    A periodic cell: ``strain, stress_N_per_mm``, the free strains, the tail. A fabric with
+    edges: ``strain, stress_N_per_mm, force_N``, the lateral strain (``strain_yy`` at mid-width
+    for course tension, ``strain_xx`` at mid-height for wale tension), ``fixed_grip_N``,
+    ``curl_mm``, ``z_range_mm``, the tail.
+    """
     recs = result.records
     cols: dict[str, FloatArray] = {
         "strain": np.array([r.strain for r in recs]),
         "stress_N_per_mm": np.array([r.stress for r in recs]),
     }
-    for name in result.options.case.free_strains:
+    if not result.periodic:
+        cols["force_N"] = np.array([r.measures["force_N"] for r in recs])
+    for name in result.case.free_strains:
         cols[f"strain_{name}"] = np.array([r.free_strains[name] for r in recs])
+    if not result.periodic:
+        for name in EDGE_COLUMNS:
+            cols[name] = np.array([r.measures[name] for r in recs])
     cols["energy_N_mm"] = np.array([r.energy for r in recs])
     cols["residual_N"] = np.array([r.residual for r in recs])
     cols["max_compression_R"] = np.array([r.max_compression for r in recs])
@@ -55,17 +70,23 @@ def write_curve(path: str | os.PathLike[str], result: StretchResult) -> Path:
     )
 
 
+def _what(result: StretchResult, pattern: Pattern) -> str:
+    if result.periodic:
+        return f"{pattern.n_cols} x {pattern.n_rows} periodic cell"
+    return f"{pattern.n_cols} x {pattern.n_rows} fabric with free edges, FE grips"
+
+
 def title(result: StretchResult, pattern: Pattern) -> str:
     """The plot's title: pattern, load, reference, material."""
     o = result.options
     return (
-        f"{pattern.to_string()} ({pattern.n_cols} x {pattern.n_rows} periodic cell), {o.load}, reference {o.reference}\n"
+        f"{pattern.to_string()} ({_what(result, pattern)}), {o.load_name.value}, reference {o.reference}\n"
         f"rod model, E {o.youngs_modulus:g} MPa, nu {o.poisson_ratio:g}, frictionless; {result.stop_reason}"
     )
 
 
 def write_curve_png(path: str | os.PathLike[str], result: StretchResult, pattern: Pattern) -> Path:
-    """Stress against strain (top) and the free strains (bottom), as percentages."""
+    """Stress against strain (top) and the free (lateral) strains (bottom), as percentages."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -73,20 +94,25 @@ def write_curve_png(path: str | os.PathLike[str], result: StretchResult, pattern
 
     cols = curve_columns(result)
     free = [k for k in cols if k.startswith("strain_")]
-    comp = result.options.case.component
+    comp = result.case.component
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(6.4, 6.4), dpi=120, sharex=True, height_ratios=[3, 2])
     try:
         eps = 100.0 * cols["strain"]
         ax.plot(eps, cols["stress_N_per_mm"], "o-", ms=2.5, color="tab:blue")
         for s in result.snaps:
             ax.axvline(100.0 * s, color="tab:red", lw=0.8, ls=":")
-        ax.set_ylabel(f"stress N_{comp} (N/mm)")
+        per = "" if result.periodic else f" = grip force / {result.width:.4g} mm"
+        ax.set_ylabel(f"stress N_{comp} (N/mm){per}")
         ax.grid(True, alpha=0.3)
         ax.set_title(title(result, pattern), fontsize=8)
+        where = {"yy": " (at mid-width)", "xx": " (at mid-height)"}
         for k in free:
-            ax2.plot(eps, 100.0 * cols[k], "o-", ms=2.0, label=k.replace("strain_", "free strain "))
+            label = k.replace("strain_", "free strain " if result.periodic else "lateral strain ")
+            if not result.periodic:
+                label += where.get(k.replace("strain_", ""), "")
+            ax2.plot(eps, 100.0 * cols[k], "o-", ms=2.0, label=label)
         ax2.set_xlabel("nominal strain (%)")
-        ax2.set_ylabel("free strains (%)")
+        ax2.set_ylabel("free strains (%)" if result.periodic else "lateral strain (%)")
         ax2.grid(True, alpha=0.3)
         if free:
             ax2.legend(fontsize=8)
@@ -98,16 +124,18 @@ def write_curve_png(path: str | os.PathLike[str], result: StretchResult, pattern
 
 
 def state_document(state: RodState, result: StretchResult) -> dict[str, Any]:
-    """yarns.json of a state: the package's document, with the lattice and the state's strain."""
+    """yarns.json of a state: the package's document, with the lattice (a periodic cell) and the state's strain."""
     doc = yarns_document(state.centrelines)
-    doc["periodic"]["lattice"] = state.lattice_dict
-    doc["rod"] = {"load": result.options.load, "reference": result.options.reference, "strain": state.strain}
+    if state.lattice is not None:
+        doc["periodic"]["lattice"] = state.lattice_dict
+    doc["rod"] = {"load": result.options.load_name.value, "reference": result.options.reference, "strain": state.strain}
     return doc
 
 
 def tiled_paths(state: RodState, tiles: int = 3) -> list[YarnPath]:
     """The state's cell tiled ``tiles`` x ``tiles`` with its own lattice (sheared or not), as continuous yarns."""
     lat = state.lattice
+    assert lat is not None, "only a periodic cell tiles"
     p1 = np.array([lat[0], lat[1], 0.0])
     p2 = np.array([lat[2], lat[3], 0.0])
     first = -(tiles // 2)
@@ -124,16 +152,52 @@ def tiled_paths(state: RodState, tiles: int = 3) -> list[YarnPath]:
     return paths
 
 
+def shown_fabric(state: RodState, tiles: int = 3) -> FabricCentrelines:
+    """What the previews and the viewer show of a state: a fabric with edges itself, a periodic cell tiled with its lattice."""
+    fab = state.centrelines
+    if state.lattice is None:
+        return fab
+    rows = [row * tiles for row in fab.pattern.rows] * tiles
+    return FabricCentrelines(pattern=Pattern(tuple(rows)), params=fab.params, courses=tuple(tiled_paths(state, tiles)))
+
+
 def write_preview(path: str | os.PathLike[str], state: RodState, result: StretchResult) -> Path:
-    """The state's cell tiled 3 x 3, as ``build --periodic`` shows a cell (:func:`knitcad.io.preview.write_preview`)."""
-    from ..io.preview import preview_title, write_preview
+    """The state: a periodic cell tiled 3 x 3 (as ``build --periodic`` shows a cell), a fabric with edges as it is."""
+    from ..io.preview import preview_title
+    from ..io.preview import write_preview as write_tubes
 
     fabric = state.centrelines
-    rows = [row * 3 for row in fabric.pattern.to_string().split(";")] * 3
+    shown = shown_fabric(state)
     label, numbers = preview_title(fabric.pattern, fabric.params).split("\n", 1)
-    heading = f"{label}, {result.options.load} at strain {state.strain:.4g} (rod model), tiled 3 x 3\n{numbers}"
-    write_preview(tiled_paths(state), fabric.params.yarn_radius, rows, path, title=heading)
+    tiled = ", tiled 3 x 3" if result.periodic else ""
+    what = "as built" if state is result.built else f"{result.options.load_name.value} at strain {state.strain:.4g}"
+    heading = f"{label}, {what} (rod model){tiled}\n{numbers}"
+    write_tubes(list(shown.courses), fabric.params.yarn_radius, shown.pattern.to_string(), path, title=heading)
     return Path(path)
+
+
+def viewer_states(result: StretchResult) -> list[Any]:
+    """The strain slider's stops: the built state (when the rest state differs from it), strain 0, the saved states."""
+    from ..io.viewer import ViewerState
+
+    stops: list[Any] = []
+    if result.built is not None and result.options.reference == "straight":
+        stops.append(ViewerState(shown_fabric(result.built), 0.0, None, "as built"))
+    stops.append(ViewerState(shown_fabric(result.rest), 0.0, None, "strain 0 (at rest)"))
+    for state in result.states:
+        if state.strain > 0.0:
+            stops.append(ViewerState(shown_fabric(state), state.strain, None, None))
+    return stops
+
+
+def write_viewer(path: str | os.PathLike[str], result: StretchResult, pattern: Pattern) -> Path:
+    """``fabric.html`` with the states as the strain slider (:func:`knitcad.io.viewer.write_html`)."""
+    from ..io.viewer import write_html
+
+    stops = viewer_states(result)
+    tiled = ", tiled 3 x 3" if result.periodic else ""
+    heading = f"{pattern.label()}: rod model, {result.options.load_name.value}{tiled}"
+    return write_html(path, stops[0].centrelines, states=stops, title=heading)
 
 
 def loop_length(state: RodState) -> float:
@@ -143,13 +207,27 @@ def loop_length(state: RodState) -> float:
 
 
 def rest_section(result: StretchResult) -> dict[str, Any]:
-    """The rest state: periods, spacings, loop length and Munden's constants k_c = l / C, k_w = l / W, k_s = k_c k_w."""
+    """The rest state (a periodic cell's periods, loop length, Munden's constants; a fabric with edges' grips).
+
+    A periodic cell: its periods, spacings, loop length and Munden's constants k_c = l / C,
+    k_w = l / W, k_s = k_c k_w; a fabric with edges: its grips and the lengths the strain and
+    the stress refer to.
+    """
     rest = result.rest
     fab = rest.centrelines
     n, m = fab.pattern.n_cols, fab.pattern.n_rows
-    W, C = float(rest.lattice[0]) / n, float(rest.lattice[3]) / m
     ell = loop_length(rest)
-    return {
+    if rest.lattice is None:
+        return {
+            "state": "the built fabric (reference as-built)",
+            "loop_length_mm": ell,
+            "gauge_length_mm": result.gauge_length,
+            "width_mm": result.width,
+            "grip_control_points": {"fixed": result.grips[0], "moving": result.grips[1]},
+        }
+    assert result.built_lattice is not None
+    W, C = float(rest.lattice[0]) / n, float(rest.lattice[3]) / m
+    out: dict[str, Any] = {
         "lattice_mm": rest.lattice_dict,
         "periods_mm": {"x": float(rest.lattice[0]), "y": float(rest.lattice[3])},
         "wale_spacing_mm": W,
@@ -159,8 +237,12 @@ def rest_section(result: StretchResult) -> dict[str, Any]:
         "built": {
             "wale_spacing_mm": float(result.built_lattice[0]) / n,
             "course_spacing_mm": float(result.built_lattice[3]) / m,
+            "loop_length_mm": loop_length(result.built) if result.built is not None else None,
         },
     }
+    if result.loop_length:
+        out["loop_length_input"] = dict(result.loop_length)
+    return out
 
 
 def _step(r: StepRecord) -> dict[str, object]:
@@ -174,29 +256,45 @@ def report_document(
     o = result.options
     mat = result.material
     fab = result.rest.centrelines
+    model: dict[str, Any] = {
+        "name": "rod model of the periodic cell (knitcad.rod)"
+        if result.periodic
+        else "rod model of the fabric with free edges between the FE deck's grips (knitcad.rod)",
+        "stretching": "E A (L - L0)^2 / (2 L0) per segment",
+        "bending": "(E I / 2) |kappa - kappa0|^2 ds0, kappa0 carried by the minimal rotation (as-built); "
+        "(E I / 2) kappa^2 ds0 (straight)",
+        "twist": "not modelled (G J = E I / (1 + nu) reported)",
+        "contact": "1/2 sum over both yarns int (E*/4) (2R - g)^2 ds0 for g < 2R (Hertz for crossed cylinders), "
+        "frictionless",
+        "material": mat.as_dict(),
+        "control_points_per_stitch": 16 * o.refinement,
+        "contact_samples_per_segment": result.samples_per_segment,
+        "unknowns": result.n_unknowns,
+        "max_move_R": MAX_MOVE,
+        "max_compression_R": MAX_COMPRESSION,
+        "equilibrium_tolerance": {"relative": o.tolerance.relative, "absolute_N": o.tolerance.absolute},
+    }
+    if not result.periodic:
+        model["grips"] = (
+            "tension-course: control points at x < W/2 fixed, x > nW - W/2 moved by S nW along X, both held in Y, Z"
+            if result.case.component == "xx"
+            else "tension-wale: the bottom course's control points below its mid-height fixed, the top course's "
+            "above it moved by S mC along Y, held in X, Z"
+        )
+        model["lateral_strain"] = (
+            "at mid-width: Y distance of the bottom and top courses' control points within W/2 of x = nW/2"
+            if result.case.component == "xx"
+            else "at mid-height: X distance of the middle course's control points over its first and last stitch"
+        )
     doc: dict[str, Any] = {
         "format": "knitcad-stretch-report",
-        "format_version": 1,
+        "format_version": 2,
         "status": "ok" if result.completed else "stopped",
         "pattern": pattern.to_string(),
+        "fabric": "periodic cell" if result.periodic else "free edges",
         "parameters": fab.params.as_dict(),
-        "model": {
-            "name": "rod model of the periodic cell (knitcad.rod)",
-            "stretching": "E A (L - L0)^2 / (2 L0) per segment",
-            "bending": "(E I / 2) |kappa - kappa0|^2 ds0, kappa0 carried by the minimal rotation (as-built); "
-            "(E I / 2) kappa^2 ds0 (straight)",
-            "twist": "not modelled (G J = E I / (1 + nu) reported)",
-            "contact": "1/2 sum over both yarns int (E*/4) (2R - g)^2 ds0 for g < 2R (Hertz for crossed cylinders), "
-            "frictionless",
-            "material": mat.as_dict(),
-            "control_points_per_stitch": 16 * o.refinement,
-            "contact_samples_per_segment": result.samples_per_segment,
-            "unknowns": result.n_unknowns,
-            "max_move_R": MAX_MOVE,
-            "max_compression_R": MAX_COMPRESSION,
-            "equilibrium_tolerance": {"relative": o.tolerance.relative, "absolute_N": o.tolerance.absolute},
-        },
-        "load": o.load,
+        "model": model,
+        "load": o.load_name.value,
         "strain": o.strain,
         "steps": o.steps,
         "reference": o.reference,
@@ -233,7 +331,9 @@ def saved_name(kind: str, state: RodState, last: bool) -> str:
     return kind if last else f"{stem}_{state.strain:g}.{ext}"
 
 
-def write_all(folder: Path, result: StretchResult, pattern: Pattern, *, previews: bool = True) -> list[str]:
+def write_all(
+    folder: Path, result: StretchResult, pattern: Pattern, *, previews: bool = True, html: bool = True
+) -> list[str]:
     """Write every file of a finished stretch into ``folder``; return their names (report.json last)."""
     names = ["curve.csv", "curve.png"]
     write_curve(folder / "curve.csv", result)
@@ -247,6 +347,9 @@ def write_all(folder: Path, result: StretchResult, pattern: Pattern, *, previews
             pname = saved_name("preview.png", state, last)
             write_preview(folder / pname, state, result)
             names.append(pname)
+    if html:
+        write_viewer(folder / "fabric.html", result, pattern)
+        names.append("fabric.html")
     names.append("report.json")
     write_report(folder / "report.json", result, pattern, names)
     return names

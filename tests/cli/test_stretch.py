@@ -13,7 +13,7 @@ import time
 import pytest
 
 from knitcad.cli import main
-from knitcad.rod import stretch as rod_stretch
+from knitcad.rod import continuation as rod_continuation
 
 
 def _run(args, capsys):
@@ -38,7 +38,16 @@ def test_files_and_columns(run_dir) -> None:
     assert code == 0
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(
-        ["curve.csv", "curve.png", "yarns.json", "yarns_0.001.json", "preview.png", "preview_0.001.png", "report.json"]
+        [
+            "curve.csv",
+            "curve.png",
+            "yarns.json",
+            "yarns_0.001.json",
+            "preview.png",
+            "preview_0.001.png",
+            "fabric.html",
+            "report.json",
+        ]
     )
     rows = list(csv.reader((out / "curve.csv").open()))
     assert rows[0] == [
@@ -82,6 +91,9 @@ def test_free_reports_the_rest_state(tmp_path, capsys) -> None:
         (["--load", "tension-course", "--strain", "0.1"], "does not combine with --periodic"),
         (["--load", "strain-xx", "--strain", "0.1", "--save-at", "0.2"], "--save-at"),
         (["--load", "strain-xx", "--strain", "0.1", "--steps", "0"], "--steps"),
+        (["--load", "free", "--loop-length", "0"], "--loop-length must be a positive number"),
+        (["--load", "free", "--loop-length", "60", "--reference", "as-built"], "--loop-length sets"),
+        (["--load", "free", "--loop-length", "5"], "too short for a yarn"),
     ],
 )
 def test_bad_options_one_line_exit_2_nothing_written(args, words, tmp_path, capsys, error_line) -> None:
@@ -99,9 +111,59 @@ def test_periodic_is_required(tmp_path, capsys, error_line) -> None:
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        (["--load", "tension-course", "--strain", "0.1", "--reference", "straight"], "has no rest state"),
+        (["--load", "small", "--strain", "0.1"], "the FE deck's alone"),
+        (["--load", "none"], "the FE deck's alone"),
+        (["--load", "tension-wale"], "needs --strain"),
+        (["--load", "tension-wale", "--strain", "0.1", "--loop-length", "60"], "add --periodic"),
+    ],
+)
+def test_bad_free_edge_options(args, words, tmp_path, capsys, error_line) -> None:
+    out = tmp_path / "never"
+    code, _, err = _run(["stretch", "jersey:4x4", *args, "--out", str(out)], capsys)
+    assert code == 2
+    assert words in error_line(err)
+    assert not out.exists()
+
+
+def test_free_edge_files_and_columns(tmp_path, capsys) -> None:
+    """jersey 3 x 3 with free edges, tension-course to 1 % in 2 steps: the curve's columns, the grips, fabric.html."""
+    out = tmp_path / "edges"
+    code, text, _ = _run(["stretch", "jersey:3x3", "--load", "tension-course", "--strain", "0.01", "--steps", "2",
+                          "--no-preview", "--out", str(out)], capsys)  # fmt: skip
+    assert code == 0 and "free edges" in text
+    assert sorted(p.name for p in out.iterdir()) == [
+        "curve.csv",
+        "curve.png",
+        "fabric.html",
+        "report.json",
+        "yarns.json",
+    ]
+    rows = list(csv.reader((out / "curve.csv").open()))
+    assert rows[0] == [
+        "strain", "stress_N_per_mm", "force_N", "strain_yy", "fixed_grip_N", "curl_mm", "z_range_mm",
+        "energy_N_mm", "residual_N", "max_compression_R", "contacts",
+    ]  # fmt: skip
+    force = [float(r[2]) for r in rows[1:]]
+    stress = [float(r[1]) for r in rows[1:]]
+    assert force[0] == pytest.approx(0.0, abs=1e-6) and 0 < force[1] < force[2]
+    # The stress is the grip force over the fabric's height, 3 C = 38.4 mm.
+    assert stress[2] == pytest.approx(force[2] / 38.4, rel=1e-7)  # curve.csv keeps 8 digits
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["fabric"] == "free edges" and rep["reference"] == "as-built" and rep["load"] == "tension-course"
+    assert rep["rest"]["gauge_length_mm"] == pytest.approx(3 * 21.2) and rep["rest"]["width_mm"] == pytest.approx(38.4)
+    assert all(s["residual_N"] <= s["tolerance_N"] for s in rep["curve"])
+    doc = json.loads((out / "yarns.json").read_text())
+    assert doc["rod"]["strain"] == pytest.approx(0.01) and "lattice" not in (doc.get("periodic") or {})
+    assert "<html" in (out / "fabric.html").read_text()[:2000].lower()
+
+
 def test_a_stopped_run_keeps_its_curve(tmp_path, capsys, monkeypatch, error_line) -> None:
     """A run stopped by the compression limit (set to nothing here) keeps report.json and the curve so far; exit 1."""
-    monkeypatch.setattr(rod_stretch, "MAX_COMPRESSION", 0.0)
+    monkeypatch.setattr(rod_continuation, "MAX_COMPRESSION", 0.0)
     out = tmp_path / "stopped"
     code, _, err = _run(["stretch", "k", "--periodic", "--load", "strain-yy", "--strain", "0.006", "--steps", "6",
                          "--reference", "as-built", "--out", str(out), "--quiet"], capsys)  # fmt: skip
@@ -116,13 +178,17 @@ def test_a_stopped_run_keeps_its_curve(tmp_path, capsys, monkeypatch, error_line
     assert "contact compression" in rep["stop_reason"]
 
 
-def test_sigterm_writes_nothing(tmp_path) -> None:
+@pytest.mark.parametrize(
+    "fabric",
+    [["k", "--periodic", "--load", "strain-xx"], ["jersey:3x3", "--load", "tension-course"]],
+    ids=["periodic", "free-edges"],
+)
+def test_sigterm_writes_nothing(fabric, tmp_path) -> None:
     """SIGTERM during the stretch: exit 143, and --out (new) is not left behind."""
     out = tmp_path / "term"
     env = {**os.environ}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "knitcad", "stretch", "k", "--periodic", "--load", "strain-xx", "--strain", "0.5",
-         "--out", str(out)],
+        [sys.executable, "-m", "knitcad", "stretch", *fabric, "--strain", "0.5", "--out", str(out)],
         stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env,
     )  # fmt: skip
     assert proc.stderr is not None
@@ -140,6 +206,16 @@ def test_the_size_estimate_covers_it(tmp_path, capsys, error_line) -> None:
     """A 20 x 20 cell (400 stitches at the stretch's 60 s a stitch) is refused before any work, in one line."""
     out = tmp_path / "never"
     code, _, err = _run(["stretch", "jersey:20x20", "--periodic", "--load", "strain-xx", "--strain", "0.1",
+                         "--out", str(out)], capsys)  # fmt: skip
+    assert code == 2
+    assert "is estimated to take" in error_line(err) and "--force-size" in err
+    assert not out.exists()
+
+
+def test_the_size_estimate_covers_free_edges(tmp_path, capsys, error_line) -> None:
+    """A 40 x 40 fabric with free edges (1600 stitches) is refused before any work, in one line."""
+    out = tmp_path / "never"
+    code, _, err = _run(["stretch", "jersey:40x40", "--load", "tension-course", "--strain", "0.1",
                          "--out", str(out)], capsys)  # fmt: skip
     assert code == 2
     assert "is estimated to take" in error_line(err) and "--force-size" in err

@@ -11,6 +11,7 @@ from scipy.optimize import check_grad
 
 import knitcad
 from knitcad.cli import stretch as cli_stretch
+from knitcad.loads import LoadName
 from knitcad.rod import kernels, loads
 from knitcad.rod.cell import image_extent, pack, rod_cell, unpack
 from knitcad.rod.energy import RodEnergy, reference, samples_per_segment
@@ -192,6 +193,10 @@ def test_lattice_moves_the_images(jersey) -> None:
 
 def test_load_names_are_one_list() -> None:
     """The command's spelling of the loads (parsing imports no model code) is the rod model's."""
-    assert cli_stretch.PERIODIC_LOADS == loads.PERIODIC_LOADS
-    assert cli_stretch.FREE_EDGE_LOADS == loads.FREE_EDGE_LOADS
+    assert cli_stretch.PERIODIC_LOADS == tuple(n.value for n in loads.PERIODIC_LOADS)
+    assert cli_stretch.EDGE_LOADS == tuple(n.value for n in loads.EDGE_LOADS)
+    assert set(cli_stretch.FE_ONLY_LOADS) == {n.value for n in LoadName if n.fe} - set(
+        cli_stretch.PERIODIC_LOADS
+    ) - set(cli_stretch.EDGE_LOADS)
     assert set(loads.PERIODIC_LOADS[1:]) == {"strain-xx", "strain-yy", "strain-xy"}
+    assert all(n.free_edge for n in loads.EDGE_LOADS) and all(n.periodic for n in loads.PERIODIC_LOADS)
