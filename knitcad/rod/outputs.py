@@ -170,7 +170,12 @@ def write_preview(path: str | os.PathLike[str], state: RodState, result: Stretch
     shown = shown_fabric(state)
     label, numbers = preview_title(fabric.pattern, fabric.params).split("\n", 1)
     tiled = ", tiled 3 x 3" if result.periodic else ""
-    what = "as built" if state is result.built else f"{result.options.load_name.value} at strain {state.strain:.4g}"
+    if state is result.built:
+        what = "as built"
+    elif result.options.load_name.value == "free":
+        what = "at rest (load free, reference " + str(result.options.reference) + ")"
+    else:
+        what = f"{result.options.load_name.value} at strain {state.strain:.4g}"
     heading = f"{label}, {what} (rod model){tiled}\n{numbers}"
     write_tubes(list(shown.courses), fabric.params.yarn_radius, shown.pattern.to_string(), path, title=heading)
     return Path(path)
@@ -245,6 +250,44 @@ def rest_section(result: StretchResult) -> dict[str, Any]:
     return out
 
 
+#: The strains the summary gives the stress at (and the lateral-strain ratio at the first).
+SUMMARY_STRAINS = (0.1, 0.3, 0.5)
+
+
+def _at(eps: FloatArray, values: FloatArray, strain: float) -> float | None:
+    """``values`` at ``strain`` by linear interpolation, None beyond the curve (a run that stopped short)."""
+    if eps.size < 2 or strain > eps[-1] * (1.0 + 1e-9):
+        return None
+    return float(np.interp(strain, eps, values))
+
+
+def curve_summary(result: StretchResult) -> dict[str, Any]:
+    """The curve in a few numbers (the docs' tables and a study's results.csv columns).
+
+    ``initial_modulus_N_per_mm``: the first step's secant N(eps_1) / eps_1 (N/mm per unit
+    strain); ``stress_10/30/50_N_per_mm``: N at 10 / 30 / 50 % (interpolated between states;
+    None where the run did not get); ``lateral_ratio_10``: minus the lateral strain over the
+    strain at 10 % (a periodic cell: the free normal strain across the pull; with edges the
+    measured lateral strain); ``strain_reached`` and ``stop_reason``.
+    """
+    eps, N = result.strain, result.stress
+    comp = result.case.component
+    lateral = {"xx": "yy", "yy": "xx"}.get(comp)
+    out: dict[str, Any] = {
+        "initial_modulus_N_per_mm": float(N[1] / eps[1]) if eps.size > 1 and eps[1] > 0 else None,
+    }
+    for s in SUMMARY_STRAINS:
+        out[f"stress_{round(100 * s)}_N_per_mm"] = _at(eps, N, s)
+    ratio = None
+    if lateral is not None and all(lateral in r.free_strains for r in result.records):
+        lat = _at(eps, result.free_strain(lateral), SUMMARY_STRAINS[0])
+        ratio = None if lat is None else -lat / SUMMARY_STRAINS[0]
+    out["lateral_ratio_10"] = ratio
+    out["strain_reached"] = float(eps[-1]) if eps.size else 0.0
+    out["stop_reason"] = result.stop_reason
+    return out
+
+
 def _step(r: StepRecord) -> dict[str, object]:
     return r.as_dict()
 
@@ -303,6 +346,7 @@ def report_document(
         "completed": result.completed,
         "strain_reached": result.records[-1].strain if result.records else 0.0,
         "snaps": list(result.snaps),
+        "summary": curve_summary(result),
         "curve": [_step(r) for r in result.records],
         "relaxation": [_step(r) for r in result.relaxation],
         "rest": rest_section(result),
@@ -332,24 +376,39 @@ def saved_name(kind: str, state: RodState, last: bool) -> str:
 
 
 def write_all(
-    folder: Path, result: StretchResult, pattern: Pattern, *, previews: bool = True, html: bool = True
+    folder: Path,
+    result: StretchResult,
+    pattern: Pattern,
+    *,
+    previews: bool = True,
+    html: bool = True,
+    prefix: str = "",
 ) -> list[str]:
-    """Write every file of a finished stretch into ``folder``; return their names (report.json last)."""
-    names = ["curve.csv", "curve.png"]
-    write_curve(folder / "curve.csv", result)
-    write_curve_png(folder / "curve.png", result, pattern)
+    """Write every file of a finished stretch into ``folder``; return their names (report.json last).
+
+    ``--load free`` with the straight reference also writes ``preview_built.png`` (the built cell, to
+    set beside the rest state's ``preview.png``). ``prefix`` goes before every name (a study's case
+    folder: ``stretch_curve.csv``, ..., beside the build's own files).
+    """
+    names = [prefix + "curve.csv", prefix + "curve.png"]
+    write_curve(folder / names[0], result)
+    write_curve_png(folder / names[1], result, pattern)
     for k, state in enumerate(result.states):
         last = k == len(result.states) - 1
-        yname = saved_name("yarns.json", state, last)
+        yname = prefix + saved_name("yarns.json", state, last)
         write_json(folder / yname, state_document(state, result))
         names.append(yname)
         if previews:
-            pname = saved_name("preview.png", state, last)
+            pname = prefix + saved_name("preview.png", state, last)
             write_preview(folder / pname, state, result)
             names.append(pname)
+    if previews and result.built is not None and result.options.load_name.value == "free":
+        if result.options.reference == "straight":
+            write_preview(folder / (prefix + "preview_built.png"), result.built, result)
+            names.append(prefix + "preview_built.png")
     if html:
-        write_viewer(folder / "fabric.html", result, pattern)
-        names.append("fabric.html")
-    names.append("report.json")
-    write_report(folder / "report.json", result, pattern, names)
+        write_viewer(folder / (prefix + "fabric.html"), result, pattern)
+        names.append(prefix + "fabric.html")
+    names.append(prefix + "report.json")
+    write_report(folder / names[-1], result, pattern, names)
     return names

@@ -142,7 +142,14 @@ def run_case(task: CaseTask) -> CaseResult:
             from ..api import build
 
             track("cells", 0, 1)
-            model = build(case.pattern, case.params, use_cache=task.use_cache, progress=track, force_size=True)
+            model = build(
+                case.pattern,
+                case.params,
+                use_cache=task.use_cache,
+                progress=track,
+                force_size=True,
+                periodic=outputs.periodic,
+            )
             fea = _write_outputs(model, outputs, folder, sections, track)
         except Exception as exc:  # noqa: BLE001 - a failed case is recorded, and the study goes on
             error = exc
@@ -212,6 +219,8 @@ def _write_outputs(
     from ..api.outputs import write_build_outputs
 
     write_build_outputs(model, folder.folder, outputs.build_outputs, progress=track, report=False)
+    if outputs.stretch is not None:
+        sections["stretch"] = _stretch(model, outputs, folder, track)
     if outputs.mesh is None:
         return None
     options = outputs.mesh_options
@@ -230,6 +239,40 @@ def _write_outputs(
     sections["calculix"] = run.calculix_section()
     fea.update(_curve_columns(run))
     return fea
+
+
+#: The prefix of a case's stretch files (``stretch_curve.csv``, ...), beside the build's own.
+STRETCH_PREFIX = "stretch_"
+
+
+def _stretch(model: FabricModel, outputs: Outputs, folder: CaseFolder, track: Progress) -> dict[str, Any]:
+    """Stretch the case as ``[outputs.stretch]`` says; write its files; return report.json's ``stretch`` section.
+
+    A stretch that stops before its strain is a result (the curve so far, its stop reason), not a
+    failed case: its files are written and the summary says how far it got.
+    """
+    from ..rod.outputs import curve_summary, write_all, write_curve, write_curve_png, write_report
+    from ..rod.results import StretchStopped
+
+    track("stretch", 0, 1)
+    try:
+        result = model.stretch(**outputs.stretch_options)
+        files = write_all(
+            folder.folder, result, model.pattern, previews=outputs.preview, html=False, prefix=STRETCH_PREFIX
+        )
+    except StretchStopped as exc:
+        result = exc.result
+        files = [STRETCH_PREFIX + n for n in ("curve.csv", "curve.png", "report.json")]
+        write_curve(folder.path(files[0]), result)
+        write_curve_png(folder.path(files[1]), result, model.pattern)
+        write_report(folder.path(files[2]), result, model.pattern, files)
+    return {
+        "load": result.options.load_name.value,
+        "reference": result.options.reference,
+        "completed": result.completed,
+        "summary": curve_summary(result),
+        "files": files,
+    }
 
 
 def _curve_columns(run: MeshRun) -> dict[str, Any]:

@@ -1,9 +1,11 @@
-"""The plots of a study: one PNG per varied input, against loop length (and stiffness, with FEA).
+"""The plots of a study: one PNG per varied input, against loop length (and stiffness, with FEA or a stretch).
 
 ``plots/<input>.png`` (``plots/yarn_radius.png``, ...): the input on the x
 axis (the patterns as categories), the loop length per stitch on the y axis,
-one line per combination of the other varied inputs; a second panel with
-the initial stiffness when the cases ran CalculiX. Axes are labelled with
+one line per combination of the other varied inputs; a panel with the
+initial stiffness when the cases ran CalculiX, and with the rod model's
+initial modulus, stress at 30 % and lateral-strain ratio at 10 % when they
+were stretched (:data:`STRETCH_PANELS`). Axes are labelled with
 their units (:data:`knitcad.studies.results.LABELS`). matplotlib, Agg backend.
 """
 
@@ -22,6 +24,8 @@ __all__ = ["varied_inputs", "write_plots"]
 
 #: Lines drawn in one panel before the legend is left out (it would hide the data).
 MAX_LEGEND = 16
+#: The stretch's columns a study plots (each a panel where any case has it).
+STRETCH_PANELS = ("stretch_initial_modulus", "stretch_stress_30", "stretch_lateral_ratio_10")
 
 
 def varied_inputs(table: pandas.DataFrame) -> list[str]:
@@ -58,8 +62,9 @@ def _plot(table: pandas.DataFrame, axis: str, others: list[str], path: Path) -> 
     import matplotlib.pyplot as plt
 
     quantities = ["loop_length"]
-    if "fea_initial_stiffness" in table and table["fea_initial_stiffness"].notna().any():
-        quantities.append("fea_initial_stiffness")
+    for q in ("fea_initial_stiffness", *STRETCH_PANELS):
+        if q in table and table[q].notna().any():
+            quantities.append(q)
     categorical = not is_numeric_dtype(table[axis])
     categories = list(dict.fromkeys(table[axis])) if categorical else []
     fig, panels = plt.subplots(1, len(quantities), figsize=(6.4 * len(quantities), 4.8), squeeze=False)

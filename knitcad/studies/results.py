@@ -16,6 +16,11 @@ bytes; a quantity a case did not measure is empty):
 - the interference check when it ran: ``near_pairs``, ``booleans``;
 - the FEA when it ran: ``fea_nodes``, ``fea_elements``, ``fea_initial_stiffness``
   (N/mm), ``fea_final_force`` (N), ``fea_final_strain``;
+- the rod model's stretch when it ran (:func:`knitcad.rod.outputs.curve_summary`):
+  ``stretch_initial_modulus`` (N/mm per unit strain), ``stretch_stress_10``,
+  ``stretch_stress_30``, ``stretch_stress_50`` (N/mm; empty beyond the strain
+  reached), ``stretch_lateral_ratio_10``, ``stretch_strain_reached``,
+  ``stretch_stop_reason``;
 - ``bytes_<file>`` per file written (``bytes_yarns_json``, ...);
 - ``seconds_<stage>`` per stage (:attr:`knitcad.api.FabricModel.timings`,
   ``seconds_total`` the whole case on its worker);
@@ -35,7 +40,16 @@ from .study import Case
 if TYPE_CHECKING:
     import pandas
 
-__all__ = ["INPUT_COLUMNS", "LABELS", "case_row", "input_columns", "report_columns", "results_table", "write_results"]
+__all__ = [
+    "INPUT_COLUMNS",
+    "LABELS",
+    "STRETCH_COLUMNS",
+    "case_row",
+    "input_columns",
+    "report_columns",
+    "results_table",
+    "write_results",
+]
 
 #: The input columns that can vary (the study's keys, as column names).
 INPUT_COLUMNS = ("pattern", "wale_spacing", "course_spacing", "yarn_radius", "gap")
@@ -48,6 +62,21 @@ LABELS = {
     "gap": "contact gap (mm)",
     "loop_length": "loop length per stitch (mm)",
     "fea_initial_stiffness": "initial stiffness (N/mm)",
+    "stretch_initial_modulus": "rod model: initial modulus (N/mm)",
+    "stretch_stress_10": "rod model: stress at 10 % (N/mm)",
+    "stretch_stress_30": "rod model: stress at 30 % (N/mm)",
+    "stretch_stress_50": "rod model: stress at 50 % (N/mm)",
+    "stretch_lateral_ratio_10": "rod model: lateral-strain ratio at 10 %",
+}
+#: ``report.json``'s stretch summary key -> its results.csv column.
+STRETCH_COLUMNS = {
+    "initial_modulus_N_per_mm": "stretch_initial_modulus",
+    "stress_10_N_per_mm": "stretch_stress_10",
+    "stress_30_N_per_mm": "stretch_stress_30",
+    "stress_50_N_per_mm": "stretch_stress_50",
+    "lateral_ratio_10": "stretch_lateral_ratio_10",
+    "strain_reached": "stretch_strain_reached",
+    "stop_reason": "stretch_stop_reason",
 }
 
 
@@ -91,6 +120,9 @@ def report_columns(report: Mapping[str, Any]) -> dict[str, Any]:
     if interference is not None:
         row["near_pairs"] = interference.get("near_pairs")
         row["booleans"] = interference.get("booleans")
+    summary = (report.get("stretch") or {}).get("summary")
+    if summary is not None:
+        row.update({column: summary.get(key) for key, column in STRETCH_COLUMNS.items()})
     return row
 
 

@@ -21,6 +21,11 @@ A study is a TOML file (or the dict it parses to)::
     element-size = 0.375            # spelt as `knitcad mesh` spells them
     # run-ccx = true                # (in [outputs]) run CalculiX on each deck
 
+    [outputs.stretch]               # stretch each case with the rod model: the long options of
+    periodic = true                 # `knitcad stretch` (checked as knitcad.rod.options.StretchOptions
+    load = "strain-xx"              # checks them); periodic builds each case's periodic cell
+    strain = 0.5
+
 :func:`load_study` checks everything that can be checked before a case runs
 -- unknown keys, values of the wrong type, patterns that do not parse,
 parameter sets that :class:`~knitcad.params.FabricParams` refuses, fabrics
@@ -76,7 +81,30 @@ PARAMETER_KEYS: Mapping[str, str] = {
 #: The keys of a case (the base case, ``[grid]``, each ``[[case]]``).
 CASE_KEYS: tuple[str, ...] = ("pattern", "pattern-file", *PARAMETER_KEYS)
 #: The keys of ``[outputs]``.
-OUTPUT_KEYS: tuple[str, ...] = ("formats", "check", "strict-cad", "preview", "mesh", "run-ccx", "ccx-timeout")
+OUTPUT_KEYS: tuple[str, ...] = (
+    "formats",
+    "check",
+    "strict-cad",
+    "preview",
+    "mesh",
+    "run-ccx",
+    "ccx-timeout",
+    "stretch",
+)
+#: ``[outputs.stretch]``: the long options of ``knitcad stretch`` (dashed) -> the type a study gives
+#: them in; ``periodic`` builds the case's periodic cell, the rest are fields of StretchOptions.
+STRETCH_KEYS: Mapping[str, tuple[type, ...]] = {
+    "periodic": (bool,),
+    "load": (str,),
+    "strain": (float, int),
+    "steps": (int,),
+    "reference": (str,),
+    "save-at": (list,),
+    "refine": (int,),
+    "loop-length": (float, int),
+    "youngs-modulus": (float, int),
+    "poisson-ratio": (float, int),
+}
 #: The tables of a study besides the base case's keys.
 SECTIONS: tuple[str, ...] = ("grid", "case", "outputs")
 #: The pattern of a case that names none (as ``knitcad build``).
@@ -108,6 +136,11 @@ class Outputs:
     ccx_timeout : float
         Seconds CalculiX may run per case (not part of the case id: it does
         not change what a finished case holds).
+    stretch : tuple of (str, value) pairs, or None
+        Fields of :class:`knitcad.rod.options.StretchOptions` (snake_case), what
+        :meth:`knitcad.api.FabricModel.stretch` takes; None: no stretch.
+    periodic : bool
+        Build each case's periodic cell (``periodic = true`` in ``[outputs.stretch]``).
     """
 
     formats: tuple[str, ...] = DEFAULT_FORMATS
@@ -117,6 +150,13 @@ class Outputs:
     mesh: tuple[tuple[str, Any], ...] | None = None
     run_ccx: bool = False
     ccx_timeout: float = 600.0
+    stretch: tuple[tuple[str, Any], ...] | None = None
+    periodic: bool = False
+
+    @property
+    def stretch_options(self) -> dict[str, Any]:
+        """The keyword arguments of :meth:`~knitcad.api.FabricModel.stretch` (empty without a stretch)."""
+        return dict(self.stretch or ())
 
     @property
     def build_outputs(self) -> BuildOutputs:
@@ -141,7 +181,11 @@ class Outputs:
 
     def stages(self) -> tuple[Stage, ...]:
         """The stages a case runs, for the size estimate."""
-        return self.build_outputs.stages() + ((Stage.MESH,) if self.mesh is not None else ())
+        return (
+            self.build_outputs.stages()
+            + ((Stage.MESH,) if self.mesh is not None else ())
+            + ((Stage.STRETCH,) if self.stretch is not None else ())
+        )
 
     def as_dict(self) -> dict[str, Any]:
         """The outputs that make a case's results (part of its id), JSON-ready."""
@@ -152,6 +196,8 @@ class Outputs:
             "preview": self.preview,
             "mesh": None if self.mesh is None else dict(self.mesh),
             "run_ccx": self.run_ccx,
+            "stretch": None if self.stretch is None else dict(self.stretch),
+            "periodic": self.periodic,
         }
 
 
@@ -349,7 +395,12 @@ def _outputs(chk: _Checker, table: Any) -> Outputs:
             bad = [s for s in names if s not in FORMAT_NAMES]
             if bad:
                 chk.add(where, "formats", f"unknown format(s) {', '.join(bad)}; choose from {', '.join(FORMAT_NAMES)}")
-            elif not names and not table.get("preview", True) and not table.get("mesh", False):
+            elif (
+                not names
+                and not table.get("preview", True)
+                and not table.get("mesh", False)
+                and not table.get("stretch", False)
+            ):
                 chk.add(
                     where, "formats", "is empty, and neither preview nor mesh is written: the cases would write nothing"
                 )
@@ -364,6 +415,7 @@ def _outputs(chk: _Checker, table: Any) -> Outputs:
     mesh = _mesh_options(chk, table.get("mesh", False))
     if run_ccx and mesh is None:
         chk.add(where, "run-ccx", "needs a mesh: set mesh = true or an [outputs.mesh] table")
+    stretch, periodic = _stretch_options(chk, table.get("stretch"))
     return Outputs(
         formats=formats,
         check=check,
@@ -372,7 +424,66 @@ def _outputs(chk: _Checker, table: Any) -> Outputs:
         mesh=mesh,
         run_ccx=run_ccx,
         ccx_timeout=timeout if isinstance(timeout, float) else d.ccx_timeout,
+        stretch=stretch,
+        periodic=periodic,
     )
+
+
+def _stretch_options(chk: _Checker, value: Any) -> tuple[tuple[tuple[str, Any], ...] | None, bool]:
+    """Check ``[outputs.stretch]`` as ``knitcad stretch`` checks its options (through StretchOptions).
+
+    Returns the StretchOptions fields (None: no stretch) and whether the cases are periodic cells.
+    """
+    where = "[outputs.stretch]"
+    if value is None:
+        return None, False
+    if not isinstance(value, Mapping):
+        chk.add("[outputs]", "stretch", f"must be a table of the options of knitcad stretch, got {_show(value)}")
+        return None, False
+    chk.unknown_keys(where, value, tuple(STRETCH_KEYS))
+    options: list[tuple[str, Any]] = []
+    periodic = False
+    bad = False
+    for key, v in value.items():
+        kinds = STRETCH_KEYS.get(key)
+        if kinds is None:
+            bad = True
+            continue
+        if isinstance(v, bool) and bool not in kinds or not isinstance(v, kinds):
+            words = {bool: "true or false", str: "a string", int: "an integer", float: "a number", list: "a list"}
+            chk.add(where, key, f"must be {words[kinds[0]]}, got {_show(v)}")
+            bad = True
+        elif key == "periodic":
+            periodic = bool(v)
+        elif key == "save-at" and isinstance(v, list):
+            if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+                chk.add(where, key, f"must be a list of strains, got {_show(v)}")
+                bad = True
+            else:
+                options.append(("save_at", tuple(float(x) for x in v)))
+        else:
+            options.append((key.replace("-", "_"), v))
+    if "load" not in value:
+        chk.add(where, "load", "is required (as knitcad stretch --load)")
+        bad = True
+    if bad:
+        return tuple(options), periodic
+    from ..loads import LoadName
+    from ..rod.options import StretchOptions  # light: the standard library and knitcad.loads
+
+    try:
+        opts = StretchOptions(**dict(options))
+    except ParameterError as exc:
+        message = _one_line(exc)
+        key = next((k for k in value if message.startswith(k.replace("-", " "))), "")
+        chk.add(where, key, message)
+        return tuple(options), periodic
+    load = LoadName(opts.load)
+    if load.periodic and not periodic:
+        chk.add(where, "periodic", f"load {load.value} stretches a periodic cell: set periodic = true")
+    elif not load.periodic and periodic:
+        chk.add(where, "periodic", f"load {load.value} pulls a fabric with free edges: drop periodic = true")
+    return tuple(options), periodic
 
 
 def _mesh_options(chk: _Checker, value: Any) -> tuple[tuple[str, Any], ...] | None:
@@ -561,7 +672,7 @@ def load_study(
         if not force_size:
             try:
                 check_size(
-                    estimate(pattern.n_cols * pattern.n_rows, outputs.stages()),
+                    estimate(pattern.n_cols * pattern.n_rows, outputs.stages(), periodic=outputs.periodic),
                     what=f"pattern {pattern.n_cols} x {pattern.n_rows}",
                     flag="--force-size",
                 )

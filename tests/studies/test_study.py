@@ -188,3 +188,52 @@ def test_mesh_values_are_checked_as_mesh_options_checks_them(mesh: dict, expecte
     problems = _problems({"outputs": {"mesh": mesh}})
     assert len(problems) == 1, problems
     assert problems[0].startswith(expected), problems[0]
+
+
+def test_stretch_options_are_those_of_knitcad_stretch() -> None:
+    """[outputs.stretch] takes the long options of `knitcad stretch`, the same StretchOptions fields."""
+    import argparse
+
+    from knitcad.cli.parser import make_parser
+    from knitcad.rod.options import StretchOptions
+    from knitcad.studies.study import STRETCH_KEYS
+
+    parser = make_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices["stretch"]
+    flags = {s.lstrip("-") for a in sub._actions for s in a.option_strings if s.startswith("--")}
+    assert set(STRETCH_KEYS) <= flags
+    fields = {f.name for f in dataclasses.fields(StretchOptions)} - {"tolerance"}
+    assert {k.replace("-", "_") for k in STRETCH_KEYS} - {"periodic"} == fields
+    study = load_study(
+        {
+            "pattern": "k",
+            "outputs": {"stretch": {"periodic": True, "load": "strain-xx", "strain": 0.5, "save-at": [0.1]}},
+        }
+    )
+    assert study.outputs.periodic
+    assert study.outputs.stretch_options == {"load": "strain-xx", "strain": 0.5, "save_at": (0.1,)}
+    # The stretch is part of what makes a case's results: another strain, another id.
+    other = load_study({"pattern": "k", "outputs": {"stretch": {"periodic": True, "load": "strain-xx", "strain": 0.3}}})
+    assert case_id(study.cases[0], study.outputs) != case_id(other.cases[0], other.outputs)
+
+
+@pytest.mark.parametrize(
+    ("stretch", "expected"),
+    [
+        ({"load": "strain-xx", "strain": 0.5}, "[outputs.stretch]: periodic: load strain-xx stretches a periodic cell"),
+        (
+            {"periodic": True, "load": "tension-course", "strain": 0.1},
+            "[outputs.stretch]: periodic: load tension-course",
+        ),
+        ({"periodic": True, "load": "strain-xx"}, "[outputs.stretch]: load: load strain-xx needs a strain"),
+        ({"periodic": True, "load": "small", "strain": 0.1}, "[outputs.stretch]: load: load must be one of"),
+        ({"periodic": True, "load": "strain-xx", "strain": "big"}, "[outputs.stretch]: strain: must be a number"),
+        ({"periodic": True, "strain": 0.1}, "[outputs.stretch]: load: is required"),
+        ({"periodic": True, "load": "free", "stran": 0.1}, "[outputs.stretch]: stran: unknown key (did you mean"),
+        ({"periodic": True, "load": "strain-yy", "strain": 0.1, "steps": 0}, "[outputs.stretch]: steps: steps must be"),
+    ],
+)
+def test_stretch_values_are_checked_as_stretch_options_checks_them(stretch: dict, expected: str) -> None:
+    problems = _problems({"pattern": "k", "outputs": {"stretch": stretch}})
+    assert len(problems) == 1, problems
+    assert problems[0].startswith(expected), problems[0]

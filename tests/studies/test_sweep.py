@@ -245,3 +245,43 @@ def test_cases_mesh_and_run_calculix(tmp_path: Path, dask_client) -> None:
 
     width = matplotlib.image.imread(out / "plots" / "yarn_radius.png").shape[1]
     assert width == 2 * 704  # two panels (loop length, stiffness) of 6.4 in at 110 dpi
+
+
+def test_cases_stretch_with_the_rod_model(tmp_path: Path, dask_client) -> None:
+    """Two jersey cells (R 0.6 and 0.75) stretched along X to 10 %: the stretch columns are the cases' own curves."""
+    study = {
+        "pattern": "k",
+        "grid": {"yarn-radius": [0.6, 0.75]},
+        "outputs": {
+            "formats": ["json"],
+            "check": False,
+            "preview": False,
+            "stretch": {"periodic": True, "load": "strain-xx", "strain": 0.1, "steps": 5, "reference": "as-built"},
+        },
+    }
+    out = tmp_path / "out"
+    outcome = run_study(study, dask_client, out=out)
+    assert [r.status for r in outcome.results] == ["ok", "ok"], [r.error for r in outcome.results]
+    table = outcome.table
+    for _, row in table.iterrows():
+        files = set(json.loads((out / CASES / row["case_id"] / DONE).read_text())["files"])
+        assert {"stretch_curve.csv", "stretch_report.json", "stretch_yarns.json", "report.json"} <= files
+        rep = json.loads((out / CASES / row["case_id"] / "stretch_report.json").read_text())
+        assert rep["load"] == "strain-xx" and rep["completed"]
+        curve = rep["curve"]
+        # The columns are the case's curve: N at 10 % the last state's, the modulus the first step's secant.
+        np.testing.assert_allclose(row["stretch_stress_10"], curve[-1]["stress_N_per_mm"], rtol=1e-12)
+        np.testing.assert_allclose(
+            row["stretch_initial_modulus"], curve[1]["stress_N_per_mm"] / curve[1]["strain"], rtol=1e-12
+        )
+        np.testing.assert_allclose(row["stretch_lateral_ratio_10"], -curve[-1]["free_strains"]["yy"] / 0.1, rtol=1e-9)
+        assert row["stretch_strain_reached"] == pytest.approx(0.1)
+        assert pd.isna(row["stretch_stress_30"]) and row["stretch_stop_reason"] == "reached strain 0.1"
+        assert row["stretch_stress_10"] > 0 and row["stretch_lateral_ratio_10"] > 0
+    # A thicker yarn (E I ~ R^4) bends less: a stiffer cell at the start.
+    modulus = dict(zip(table["yarn_radius"], table["stretch_initial_modulus"]))
+    assert modulus[0.75] > modulus[0.6]
+    import matplotlib.image
+
+    width = matplotlib.image.imread(out / "plots" / "yarn_radius.png").shape[1]
+    assert width == 3 * 704  # loop length, initial modulus, lateral-strain ratio (no stress at 30 %: not reached)
