@@ -76,6 +76,10 @@ class Problem(Protocol):
         """Every crossing of the state and which yarn is in front."""
         ...
 
+    def periods_positive(self, z: FloatArray) -> bool:
+        """Whether the lattice's periods L1x and L2y are above zero (True without a lattice)."""
+        ...
+
 
 def contact_summary(ev: Evaluation, radius: float) -> tuple[float, int]:
     """Largest compression (in R) and the number of contact patches (runs of samples, each patch once)."""
@@ -143,6 +147,15 @@ class ContinuationPath:
                 return None, move, f"yarns would pass through one another: {bad[0]}"
         if self.limit_move and move > MAX_MOVE * self.radius and not last:
             return None, move, f"a control point moved {move / self.radius:.3g} R (> {MAX_MOVE:g} R)"
+        if not self.limit_move:
+            # The rest state's homotopy (no MAX_MOVE): no state beyond the contact law's validity and no
+            # lattice turned inside out. Without them the 1 x 1 rib cell's period along X fell by 45 % in
+            # one step at 70 % of the straightening, then through zero (docs/mechanics.md).
+            comp, _ = contact_summary(eq.evaluation, self.radius)
+            if comp > MAX_COMPRESSION:
+                return None, move, f"contact compression {comp:.3g} R (> {MAX_COMPRESSION:g} R)"
+            if not self.prob.periods_positive(eq.z):
+                return None, move, "a period of the cell fell to zero or below (its yarns through their own images)"
         self.order_next = order
         return eq, move, ""
 

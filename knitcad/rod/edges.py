@@ -227,6 +227,9 @@ class _EdgeProblem:
     def crossings(self, z: FloatArray) -> CrossingOrder:
         return edge_crossing_order(self.curves, z.reshape(-1, 3), self.n_courses)
 
+    def periods_positive(self, z: FloatArray) -> bool:
+        return True
+
 
 def _curveset(n_courses: int, n_segments: int) -> CurveSet:
     n_per = n_segments + 3

@@ -159,6 +159,10 @@ class _CellProblem:
     def crossings(self, z: FloatArray) -> CrossingOrder | None:
         return crossing_order(self.cell, self.cell.nodes(z)) if self.cell is not None else None
 
+    def periods_positive(self, z: FloatArray) -> bool:
+        n = 3 * self.n_courses * self.n_segments
+        return bool(z[n + L1X] > 0.0 and z[n + L2Y] > 0.0)
+
 
 def _free_indices(n_courses: int, n_segments: int, case: LoadCase) -> IntArray:
     n = 3 * n_courses * n_segments
