@@ -276,7 +276,7 @@ def run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             keep_failure(staged, exc, failed_report(model, pattern, params, progress.stage, exc))
             raise
     if not quiet:
-        for line in _summary(result, pattern.to_string()):
+        for line in _summary(result, pattern.label()):
             print(line, file=out)
         print("  files: " + ", ".join(str(p) for p in written), file=out)
         print(f"  time: {time.perf_counter() - t_start:.1f} s", file=out)

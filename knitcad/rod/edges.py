@@ -32,12 +32,13 @@ What each state records (:class:`~knitcad.rod.results.StepRecord`):
   ``xx`` for wale tension, **at mid-height**: the distance in X between the
   mean of the middle course's control points over its first and over its
   last stitch);
-* ``curl_mm``: how far the free edges leave the fabric's plane, the mean Z of
-  the edge courses' (course tension: bottom and top; wale tension: the first
-  and last stitch columns of every course) control points in the middle half
-  of the edge, against the mean Z of the middle course's (column's), minus
-  the same in the built fabric; and ``z_range_mm``, the control points' Z
-  extent.
+* ``curl_mm``: how far a free edge leaves its built place out of the plane:
+  the mean Z of the edge's control points (course tension: the bottom and
+  the top course; wale tension: the first and the last stitch column of every
+  course) in the middle half of the edge, against the mean Z of the middle
+  course's (column's), minus the same in the built fabric, for each edge;
+  the signed larger of the two (:func:`curl`); and ``z_range_mm``, the
+  control points' Z extent (the end phantoms included).
 """
 
 from __future__ import annotations
@@ -281,12 +282,21 @@ def _lateral(z: FloatArray, g: Grips) -> float:
     return float(nodes[g.lateral[1], axis].mean() - nodes[g.lateral[0], axis].mean())
 
 
-def _curl(z: FloatArray, g: Grips) -> float:
-    """Mean Z of the two free edges against the middle's (the signed larger of the two), mm."""
+def edge_lifts(z: FloatArray, g: Grips) -> FloatArray:
+    """(2,) mean Z of each free edge's control points against the middle's, mm."""
     nodes = z.reshape(-1, 3)
     mid = float(nodes[g.middle, 2].mean())
-    lifts = [float(nodes[e, 2].mean()) - mid for e in g.edges]
-    return max(lifts, key=abs)
+    return np.array([float(nodes[e, 2].mean()) - mid for e in g.edges])
+
+
+def curl(z: FloatArray, g: Grips, built: FloatArray) -> float:
+    """How far a free edge left its built place in Z against the middle: the signed larger of the two, mm.
+
+    Each edge against its own built lift (``built``, :func:`edge_lifts` of the built fabric): the
+    built fabric need not be flat (jersey 8 x 8's courses step in Z as built).
+    """
+    d = edge_lifts(z, g) - built
+    return float(d[int(np.argmax(np.abs(d)))])
 
 
 def _record(
@@ -294,7 +304,7 @@ def _record(
     g: Grips,
     eq: Equilibrium,
     strain: float,
-    base: tuple[float, float],
+    base: tuple[float, FloatArray],
     move: float,
     halvings: int,
     snap: bool,
@@ -305,7 +315,7 @@ def _record(
     fixed = float(grad[3 * g.fixed + axis].sum())
     comp, patches = contact_summary(eq.evaluation, prob.material.radius)
     nodes = eq.z.reshape(-1, 3)
-    lateral0, curl0 = base
+    lateral0, lifts0 = base
     return StepRecord(
         strain=float(strain),
         stress=force / g.width,
@@ -323,7 +333,7 @@ def _record(
         measures={
             "force_N": force,
             "fixed_grip_N": fixed,
-            "curl_mm": _curl(eq.z, g) - curl0,
+            "curl_mm": curl(eq.z, g, lifts0),
             "z_range_mm": float(nodes[:, 2].max() - nodes[:, 2].min()),
         },
     )
@@ -341,7 +351,7 @@ class _Setup:
     grips: Grips
     prob: _EdgeProblem
     z_built: FloatArray
-    base: tuple[float, float]
+    base: tuple[float, FloatArray]
 
 
 def _setup(fabric: FabricCentrelines, options: StretchOptions) -> _Setup:
@@ -361,7 +371,7 @@ def _setup(fabric: FabricCentrelines, options: StretchOptions) -> _Setup:
     energy = RodEnergy(cell, material, ref, K, fabric.pattern.n_cols)
     prob = _EdgeProblem(m, S, material, energy, _free(m * (S + 3), g), _curveset(m, S))
     return _Setup(polys, m, S, NODES_PER_STITCH * options.refinement, material, ref, K, g, prob, z,
-                  (_lateral(z, g), _curl(z, g)))  # fmt: skip
+                  (_lateral(z, g), edge_lifts(z, g)))  # fmt: skip
 
 
 def _prescribe(z_rest: FloatArray, g: Grips, eps: float) -> Callable[[FloatArray], FloatArray]:

@@ -80,6 +80,21 @@ def test_four_by_four_to_ten_percent(course4) -> None:
     assert res.free_strain("yy")[-1] < -0.05
 
 
+def test_curl_follows_the_edges(course4) -> None:
+    """curl_mm is 0 at rest and moves no more than the control points do: |d curl| <= 2 max |d z| between states."""
+    res = course4
+    curl = dict(zip(res.strain, res.measure("curl_mm")))
+    assert curl[0.0] == pytest.approx(0.0, abs=1e-9)
+    states = [res.rest, *res.states]
+
+    def z(state):
+        return np.concatenate([p[:, 2] for p in state.centrelines.polygons])
+
+    for a, b in zip(states, states[1:]):
+        bound = 2.0 * float(np.abs(z(b) - z(a)).max())
+        assert abs(curl[b.strain] - curl[a.strain]) <= bound + 1e-9
+
+
 def test_edge_stress_is_the_energys_derivative(jersey4, course4) -> None:
     """At 5 % and 10 % the stress agrees with the central difference of E* (h = 1e-4) to 1e-4."""
     for state in course4.states:
