@@ -39,6 +39,22 @@ def _report(folder: Path) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+def summary(curve: list[dict], load: str) -> dict:
+    """The summary of :func:`knitcad.rod.outputs.curve_summary` from a report's curve (for reports made before it)."""
+    import numpy as np
+
+    eps = np.array([s["strain"] for s in curve])
+    N = np.array([s["stress_N_per_mm"] for s in curve])
+    lateral = "yy" if load in ("strain-xx", "tension-course") else "xx"
+    lat = np.array([s["free_strains"][lateral] for s in curve])
+    out = {"initial_modulus_N_per_mm": float(N[1] / eps[1])}
+    for p in (10, 30, 50):
+        out[f"stress_{p}_N_per_mm"] = float(np.interp(p / 100, eps, N)) if eps[-1] >= p / 100 - 1e-9 else None
+    out["lateral_ratio_10"] = float(-np.interp(0.1, eps, lat) / 0.1)
+    out["strain_reached"] = float(eps[-1])
+    return out
+
+
 def _plt():
     import matplotlib
 
@@ -101,6 +117,34 @@ def rest(runs: Path, data: Path) -> None:
     (data / "rod_rest_states.json").write_text(json.dumps(rows, indent=1))
 
 
+def saved_curls(run: Path, load: str) -> list[dict]:
+    """The curl (:func:`knitcad.rod.edges.curl`) of every saved state of a jersey 8 x 8 run, against the built fabric.
+
+    Recomputed from the states' yarns.json with the built fabric's lifts (runs made before the measure was
+    taken per edge have a curl column that switches edges).
+    """
+    import numpy as np
+
+    import knitcad
+    from knitcad.rod.edges import curl, edge_lifts, grips
+    from knitcad.rod.loads import grip_load
+
+    fab = knitcad.build("jersey:8x8").yarns
+    polys = list(fab.polygons)
+    g = grips(grip_load(load), polys, 8, fab.params.wale_spacing, fab.params.course_spacing)
+    z0 = np.concatenate([p.reshape(-1) for p in polys])
+    lifts0 = edge_lifts(z0, g)
+    out = []
+    for path in sorted(run.glob("yarns*.json")):
+        doc = json.loads(path.read_text())
+        z = np.concatenate([np.array(c["catmull_rom_points"]).reshape(-1) for c in doc["courses"]])
+        lifts = edge_lifts(z, g) - lifts0
+        out.append({"strain": doc["rod"]["strain"], "curl_mm": curl(z, g, lifts0),
+                    "edge_lifts_mm": [float(v) for v in lifts],
+                    "z_range_mm": float(np.ptp(z.reshape(-1, 3)[:, 2]))})  # fmt: skip
+    return sorted(out, key=lambda r: r["strain"])
+
+
 def edges(runs: Path, figures: Path, data: Path) -> None:
     plt = _plt()
     fig, (ax, ax2, ax3) = plt.subplots(3, 1, figsize=(6.4, 8.6), dpi=110, sharex=True, height_ratios=[3, 2, 2])
@@ -119,13 +163,14 @@ def edges(runs: Path, figures: Path, data: Path) -> None:
             ax.plot(eps, [s["stress_N_per_mm"] for s in c], "-", color=colour, label=f"8 x 8, free edges, {load}")
             ax2.plot(eps, [100 * s["free_strains"][lateral] for s in c], "-", color=colour,
                      label=f"8 x 8 {load}: strain {lateral} at {where}")  # fmt: skip
-            ax3.plot(eps, [s["curl_mm"] for s in c], "-", color=colour, label=f"8 x 8 {load}: edge lift (curl)")
-            ax3.plot(eps, [s["z_range_mm"] for s in c], ":", color=colour, label=f"8 x 8 {load}: Z extent")
-            out.append({"run": f"jersey 8 x 8 {load}", **rep["summary"], "states": len(c),
+            curls = saved_curls(runs / f"j8_{load}", load)
+            for k, edge in enumerate(("bottom", "top") if load == "tension-course" else ("left", "right")):
+                ax3.plot([100 * r["strain"] for r in curls], [r["edge_lifts_mm"][k] for r in curls],
+                         "o-" if k == 0 else "s--", color=colour, label=f"8 x 8 {load}: {edge} edge's lift")  # fmt: skip
+            out.append({"run": f"jersey 8 x 8 {load}", **summary(c, load), "states": len(c),
                         "largest_residual_N": max(s["residual_N"] for s in c),
                         "grip_balance_N": max(abs(s["force_N"] + s["fixed_grip_N"]) for s in c),
-                        "curl_mm_end": c[-1]["curl_mm"], "z_range_mm_end": c[-1]["z_range_mm"],
-                        "z_range_mm_start": c[0]["z_range_mm"], "seconds": rep["timings_s"]})  # fmt: skip
+                        "saved_states": curls, "seconds": rep["timings_s"]})  # fmt: skip
         if cell is not None:
             c = cell["curve"]
             eps = [100 * s["strain"] for s in c]
@@ -143,7 +188,7 @@ def edges(runs: Path, figures: Path, data: Path) -> None:
     ax2.set_ylabel("lateral strain (%)")
     ax2.grid(True, alpha=0.3)
     ax2.legend(fontsize=7)
-    ax3.set_ylabel("mm")
+    ax3.set_ylabel("edge lift vs built (mm)")
     ax3.set_xlabel("nominal strain (%)")
     ax3.grid(True, alpha=0.3)
     ax3.legend(fontsize=7)

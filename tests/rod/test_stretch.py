@@ -148,3 +148,42 @@ def test_shear_holds_the_normal_stretches(jersey) -> None:
     assert last[2] == pytest.approx(0.004 * 12.8, rel=1e-12)
     assert res.records[-1].free_strains == {}
     assert 0 < res.stress[1] < res.stress[2]
+
+
+def test_loop_length_sets_the_rest_state(jersey) -> None:
+    """--loop-length 66 on the jersey cell (built l = 62.7 mm): the rest state has l = 66 mm within 1e-5.
+
+    Measured a second way: the rest state's yarn paths' lengths over the stitches
+    (:func:`knitcad.rod.outputs.loop_length`, the curve's own length integration), within 1e-4
+    (the two integrate the same Catmull-Rom curve by different quadratures). The free cell is in
+    equilibrium: every lattice component's force below the tolerance.
+    """
+    from knitcad.rod.outputs import loop_length
+
+    res = stretch(jersey, StretchOptions(load="free", loop_length=66.0, refine=1))
+    info = res.loop_length
+    assert info["asked_mm"] == 66.0 and info["built_mm"] == pytest.approx(62.68, rel=1e-3)
+    assert abs(info["rest_mm"] / 66.0 - 1.0) <= 1e-5
+    assert loop_length(res.rest) == pytest.approx(66.0, rel=1e-4)
+    # The natural length is longer than the built one by about 66 / 62.7 (less the yarn's strain at rest).
+    assert info["natural_length_factor"] == pytest.approx(66.0 / info["built_mm"], rel=0.01)
+    assert res.records[0].residual <= res.records[0].limit
+
+
+def test_the_free_cell_carries_no_stress(jersey) -> None:
+    """The jersey cell at rest (load free, straight yarn): every lattice force below the equilibrium tolerance.
+
+    The rest state of ``free`` is an equilibrium with L1x, L2x and L2y free (its residual is the
+    largest force on any free unknown, the lattice's included). Read a second way: the runs that
+    drive each component start from the same rest state, and their stress at strain 0, the
+    reaction of the prescribed component per unit width, is below the tolerance per unit width.
+    """
+    rest = stretch(jersey, StretchOptions(load="free", refine=1))
+    r0 = rest.records[0]
+    assert r0.residual <= r0.limit and r0.stress == 0.0
+    lat = rest.rest.lattice
+    for load, width in (("strain-xx", lat[3]), ("strain-yy", lat[0]), ("strain-xy", lat[0])):
+        res = stretch(jersey, StretchOptions(load=load, strain=0.001, steps=1, refine=1))
+        np.testing.assert_allclose(res.rest.lattice, lat, rtol=1e-9, atol=1e-9)
+        first = res.records[0]
+        assert abs(first.stress) <= first.limit / width, (load, first.stress)
