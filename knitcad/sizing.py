@@ -64,10 +64,9 @@ COSTS: dict[Stage, StageCost] = {
     Stage.GLB: StageCost(0.25, 1.0),
     Stage.PREVIEW: StageCost(0.004, 0.1),
     Stage.MESH: StageCost(0.5, 4.0),
-    # stretch (the rod model, a periodic cell): jersey 1 x 1 to 50 % with the default 50 steps
-    # (relaxation included) took 27-45 s on the loaded development machine; the cost per stitch of
-    # the repeat grows with the contacts, so the dearer figure, with room.
-    Stage.STRETCH: StageCost(60.0, 5.0),
+    # stretch (the rod model), a fabric with free edges: jersey 8 x 8 tension-course to 30 % with the
+    # default 50 steps took 1841 s in the run (29 s a stitch; 171 states, the machine at load 8), 700 MB.
+    Stage.STRETCH: StageCost(30.0, 5.0),
 }
 #: A periodic cell's stages where they cost more than a free fabric's, per stitch of the repeat: its
 #: pieces are split from the tubes and their cut faces paired (solids, the box's choice included), the
@@ -79,6 +78,10 @@ COSTS: dict[Stage, StageCost] = {
 #: mostly fixed cost), relaxation 0.12 s (random 16 x 16; 0.05 s or less for jersey, seed and paper);
 #: peak memory 774 MB at 8 x 8 (4.3 MB a stitch over FIXED), 989 MB at 16 x 16.
 PERIODIC_COSTS: dict[Stage, StageCost] = {
+    # stretch (the rod model, a periodic cell): jersey 1 x 1 to 50 % with the default 50 steps
+    # (relaxation included) took 27-45 s on the loaded development machine; the cost per stitch of
+    # the repeat grows with the contacts, so the dearer figure, with room.
+    Stage.STRETCH: StageCost(60.0, 5.0),
     Stage.RELAX: StageCost(0.12, 0.5),
     Stage.SOLIDS: StageCost(0.27, 4.0),
     Stage.INTERFERENCE: StageCost(0.31, 4.0),

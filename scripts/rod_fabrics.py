@@ -2,10 +2,12 @@
 
 Each figure is drawn from the runs' own ``report.json`` (their curve and summary, no re-computation):
 
-* ``four``: jersey, garter, 1 x 1 rib and seed periodic cells (``--reference straight``), strain-xx and
-  strain-yy: ``rod_four_fabrics_stress.png`` (the eight curves), ``rod_four_fabrics_lateral.png`` (their
-  lateral strains), ``rod_four_fabrics.json`` (each run's summary, rest state and stop);
+* ``four``: jersey, garter, 1 x 1 rib and seed periodic cells, strain-xx and strain-yy, with the as-built
+  reference (``asb_<name>_<load>/``) and the straight yarn (``four_<name>_<load>/``):
+  ``rod_four_fabrics_stress.png`` (the curves), ``rod_four_fabrics_lateral.png`` (their lateral strains),
+  ``rod_four_fabrics.json`` (each run's summary, rest state and stop);
 * ``rest``: the rest states (``--load free`` runs): ``rod_rest_states.json``;
+* ``pairs``: each fabric's built cell above its rest state: ``rod_rest_<name>.png``;
 * ``edges``: a fabric with free edges against the periodic cell at the same reference:
   ``rod_jersey_8x8_edges.png`` and ``rod_jersey_8x8_edges.json``.
 
@@ -14,7 +16,7 @@ Each figure is drawn from the runs' own ``report.json`` (their curve and summary
     python scripts/rod_fabrics.py edges --runs RUNS --figures docs/figures --data docs/data
 
 ``RUNS`` holds ``four_<name>_<load>/`` (``knitcad stretch PATTERN --periodic --load L --strain 0.5
---no-preview --no-html``), ``free_<name>/`` (``--load free``), ``j8_tension-course/``,
+--no-preview --no-html``), ``asb_<name>_<load>/`` (the same with ``--reference as-built``), ``free_<name>/`` (``--load free``), ``j8_tension-course/``,
 ``j8_tension-wale/`` (``knitcad stretch jersey:8x8 --load L --strain 0.3``) and
 ``cell_asbuilt_<load>/`` (``knitcad stretch k --periodic --load L --strain 0.3 --reference as-built``);
 ``<name>`` is the pattern with ``;`` as ``_``.
@@ -64,40 +66,51 @@ def _plt():
     return plt
 
 
+#: The two sets of runs: folder prefix -> the reference they were run with.
+SETS = {"asb": "as-built", "four": "straight"}
+
+
 def four(runs: Path, figures: Path, data: Path) -> None:
+    """Two panels a figure: the as-built reference (``asb_*``), the straight yarn (``four_*``)."""
     plt = _plt()
     table = []
-    fig, ax = plt.subplots(figsize=(7.2, 5.0), dpi=110)
-    fig2, ax2 = plt.subplots(figsize=(7.2, 5.0), dpi=110)
-    for pattern, label in FABRICS.items():
-        for load, ls in (("strain-xx", "-"), ("strain-yy", "--")):
-            rep = _report(runs / f"four_{_name(pattern)}_{load}")
-            if rep is None:
-                continue
-            curve = rep["curve"]
-            eps = [100 * s["strain"] for s in curve]
-            lateral = "yy" if load == "strain-xx" else "xx"
-            what = f"{label}, {load}"
-            ax.plot(eps, [s["stress_N_per_mm"] for s in curve], ls, color=COLOURS[pattern], label=what)
-            ax2.plot(eps, [100 * s["free_strains"][lateral] for s in curve], ls, color=COLOURS[pattern],
-                     label=f"{what} (strain {lateral})")  # fmt: skip
-            table.append({"pattern": pattern, "fabric": label, "load": load, **rep["summary"],
-                          "states": len(curve), "snaps": rep["snaps"],
-                          "largest_residual_N": max(s["residual_N"] for s in curve),
-                          "largest_compression_R": max(s["max_compression_R"] for s in curve),
-                          "seconds": rep["timings_s"], "rest": rep["rest"]})  # fmt: skip
-    ax.set_xlabel("nominal strain (%)")
-    ax.set_ylabel("stress N (N/mm, per unit width)")
-    ax.set_title("Rod model, periodic cells, naturally straight yarn (E 1000 MPa, R 0.75 mm, frictionless)\n"
-                 "solid: strain-xx (along the courses), dashed: strain-yy (along the wales)", fontsize=8)  # fmt: skip
-    ax.set_yscale("log")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    ax2.set_xlabel("nominal strain (%)")
-    ax2.set_ylabel("lateral (free) strain (%)")
-    ax2.set_title("Lateral strains of the same runs (the free normal strain across the pull)", fontsize=8)
-    ax2.grid(True, alpha=0.3)
-    ax2.legend(fontsize=7)
+    fig, axes = plt.subplots(1, 2, figsize=(12.8, 5.0), dpi=100)
+    fig2, axes2 = plt.subplots(1, 2, figsize=(12.8, 5.0), dpi=100)
+    for (prefix, reference), ax, ax2 in zip(SETS.items(), axes, axes2):
+        for pattern, label in FABRICS.items():
+            for load, ls in (("strain-xx", "-"), ("strain-yy", "--")):
+                rep = _report(runs / f"{prefix}_{_name(pattern)}_{load}")
+                if rep is None:
+                    continue
+                curve = rep["curve"]
+                row = {"pattern": pattern, "fabric": label, "load": load, "reference": reference,
+                       "status": rep["status"], **rep["summary"], "states": len(curve), "snaps": rep["snaps"],
+                       "seconds": rep["timings_s"], "rest": rep.get("rest")}  # fmt: skip
+                if curve:
+                    row["largest_residual_N"] = max(s["residual_N"] for s in curve)
+                    row["largest_compression_R"] = max(s["max_compression_R"] for s in curve)
+                table.append(row)
+                if len(curve) < 2:
+                    continue
+                eps = [100 * s["strain"] for s in curve]
+                lateral = "yy" if load == "strain-xx" else "xx"
+                what = f"{label}, {load}"
+                ax.plot(eps, [s["stress_N_per_mm"] for s in curve], ls, color=COLOURS[pattern], label=what)
+                ax2.plot(eps, [100 * s["free_strains"][lateral] for s in curve], ls, color=COLOURS[pattern],
+                         label=f"{what} (strain {lateral})")  # fmt: skip
+        ax.set_title(f"reference {reference}: solid strain-xx (along the courses), dashed strain-yy", fontsize=9)
+        ax.set_xlabel("nominal strain (%)")
+        ax.set_ylabel("stress N (N/mm, per unit width)")
+        ax.set_yscale("symlog", linthresh=1e-4)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+        ax2.set_title(f"reference {reference}: the free normal strain across the pull", fontsize=9)
+        ax2.set_xlabel("nominal strain (%)")
+        ax2.set_ylabel("lateral strain (%)")
+        ax2.grid(True, alpha=0.3)
+        ax2.legend(fontsize=7)
+    fig.suptitle("Rod model, periodic cells of the paper's geometry (E 1000 MPa, R 0.75 mm, frictionless)", fontsize=10)
+    fig2.suptitle("Lateral strains of the same runs", fontsize=10)
     for f, name in ((fig, "rod_four_fabrics_stress.png"), (fig2, "rod_four_fabrics_lateral.png")):
         f.tight_layout()
         f.savefig(figures / name)
@@ -143,6 +156,25 @@ def saved_curls(run: Path, load: str) -> list[dict]:
                     "edge_lifts_mm": [float(v) for v in lifts],
                     "z_range_mm": float(np.ptp(z.reshape(-1, 3)[:, 2]))})  # fmt: skip
     return sorted(out, key=lambda r: r["strain"])
+
+
+def pairs(runs: Path, figures: Path) -> None:
+    """Each fabric's built cell (preview_built.png) above its rest state (preview.png): rod_rest_<name>.png."""
+    plt = _plt()
+    import matplotlib.image as mpimg
+
+    for pattern, label in FABRICS.items():
+        folder = runs / f"free_{_name(pattern)}"
+        if not (folder / "preview.png").is_file() or not (folder / "preview_built.png").is_file():
+            continue
+        fig, axes = plt.subplots(2, 1, figsize=(11.0, 8.4), dpi=90)
+        for ax, name, what in zip(axes, ("preview_built.png", "preview.png"), ("as built", "at rest")):
+            ax.imshow(mpimg.imread(folder / name))
+            ax.set_axis_off()
+            ax.set_title(f"{label} ({pattern}) periodic cell {what}", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(figures / f"rod_rest_{_name(pattern)}.png")
+        plt.close(fig)
 
 
 def edges(runs: Path, figures: Path, data: Path) -> None:
@@ -200,7 +232,7 @@ def edges(runs: Path, figures: Path, data: Path) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("what", choices=["four", "rest", "edges"])
+    ap.add_argument("what", choices=["four", "rest", "edges", "pairs"])
     ap.add_argument("--runs", type=Path, required=True)
     ap.add_argument("--figures", type=Path, default=Path("docs/figures"))
     ap.add_argument("--data", type=Path, default=Path("docs/data"))
@@ -209,6 +241,8 @@ def main() -> int:
         four(args.runs, args.figures, args.data)
     elif args.what == "rest":
         rest(args.runs, args.data)
+    elif args.what == "pairs":
+        pairs(args.runs, args.figures)
     else:
         edges(args.runs, args.figures, args.data)
     return 0
