@@ -57,6 +57,36 @@ def summary(curve: list[dict], load: str) -> dict:
     return out
 
 
+def work_error(curve: list[dict], snaps: list[float], area: float) -> float | None:
+    """Largest |W - dE| / |dE| over the stretches between snaps: W = area int N d(eps) (trapezoid), dE = E*(b) - E*(a).
+
+    The energy balance of :func:`knitcad.rod.checks.work_balance`, from a report's curve.
+    """
+    import numpy as np
+
+    eps = np.array([s["strain"] for s in curve])
+    N = np.array([s["stress_N_per_mm"] for s in curve])
+    E = np.array([s["energy_N_mm"] for s in curve])
+    cuts = [0, *[int(np.searchsorted(eps, x)) for x in snaps], eps.size]
+    worst = None
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        hi = b - 1
+        if hi - a < 1:
+            continue
+        dE = float(E[hi] - E[a])
+        W = area * float(np.trapezoid(N[a : hi + 1], eps[a : hi + 1]))
+        err = abs(W - dE) / max(abs(dE), 1e-300)
+        worst = err if worst is None else max(worst, err)
+    return worst
+
+
+def _area(rep: dict) -> float:
+    rest = rep["rest"]
+    if "periods_mm" in rest:
+        return float(rest["periods_mm"]["x"] * rest["periods_mm"]["y"])
+    return float(rest["gauge_length_mm"] * rest["width_mm"])
+
+
 def _plt():
     import matplotlib
 
@@ -87,6 +117,7 @@ def four(runs: Path, figures: Path, data: Path) -> None:
                        "status": rep["status"], **rep["summary"], "states": len(curve), "snaps": rep["snaps"],
                        "seconds": rep["timings_s"], "rest": rep.get("rest")}  # fmt: skip
                 if curve:
+                    row["work_balance_error"] = work_error(curve, rep["snaps"], _area(rep))
                     row["largest_residual_N"] = max(s["residual_N"] for s in curve)
                     row["largest_compression_R"] = max(s["max_compression_R"] for s in curve)
                 table.append(row)
@@ -124,9 +155,10 @@ def rest(runs: Path, data: Path) -> None:
         rep = _report(runs / f"free_{_name(pattern)}")
         if rep is None:
             continue
-        rows.append({"pattern": pattern, "fabric": label, "stop_reason": rep["stop_reason"],
-                     "residual_N": rep["curve"][0]["residual_N"], "tolerance_N": rep["curve"][0]["tolerance_N"],
-                     "seconds": rep["timings_s"], **rep["rest"]})  # fmt: skip
+        first = rep["curve"][0] if rep["curve"] else {}  # a run that stopped in the relaxation has none
+        rows.append({"pattern": pattern, "fabric": label, "status": rep["status"], "stop_reason": rep["stop_reason"],
+                     "residual_N": first.get("residual_N"), "tolerance_N": first.get("tolerance_N"),
+                     "seconds": rep["timings_s"], **(rep["rest"] if first else {})})  # fmt: skip
     (data / "rod_rest_states.json").write_text(json.dumps(rows, indent=1))
 
 
@@ -197,11 +229,14 @@ def edges(runs: Path, figures: Path, data: Path) -> None:
                      label=f"8 x 8 {load}: strain {lateral} at {where}")  # fmt: skip
             curls = saved_curls(runs / f"j8_{load}", load)
             for k, edge in enumerate(("bottom", "top") if load == "tension-course" else ("left", "right")):
-                ax3.plot([100 * r["strain"] for r in curls], [r["edge_lifts_mm"][k] for r in curls],
+                if not curls:  # a run that stopped keeps no saved state
+                    break
+                ax3.plot([0.0] + [100 * r["strain"] for r in curls], [0.0] + [r["edge_lifts_mm"][k] for r in curls],
                          "o-" if k == 0 else "s--", color=colour, label=f"8 x 8 {load}: {edge} edge's lift")  # fmt: skip
             out.append({"run": f"jersey 8 x 8 {load}", **summary(c, load), "states": len(c),
                         "largest_residual_N": max(s["residual_N"] for s in c),
                         "grip_balance_N": max(abs(s["force_N"] + s["fixed_grip_N"]) for s in c),
+                        "work_balance_error": work_error(c, rep["snaps"], _area(rep)),
                         "saved_states": curls, "seconds": rep["timings_s"]})  # fmt: skip
         if cell is not None:
             c = cell["curve"]
@@ -210,9 +245,10 @@ def edges(runs: Path, figures: Path, data: Path) -> None:
             ax2.plot(eps, [100 * s["free_strains"][lateral] for s in c], "--", color=colour,
                      label=f"periodic cell {cell_load}: free strain {lateral}")  # fmt: skip
             out.append({"run": f"jersey cell {cell_load} as-built", **cell["summary"], "states": len(c),
+                        "work_balance_error": work_error(c, cell["snaps"], _area(cell)),
                         "largest_residual_N": max(s["residual_N"] for s in c), "seconds": cell["timings_s"]})  # fmt: skip
     ax.set_ylabel("stress (N/mm per unit width)")
-    ax.set_yscale("log")
+    ax.set_yscale("symlog", linthresh=1e-4)
     ax.set_title("Jersey, reference as-built (E 1000 MPa, R 0.75 mm, frictionless): 8 x 8 with free edges\n"
                  "between the FE deck's grips (solid) against the periodic cell (dashed)", fontsize=8)  # fmt: skip
     ax.grid(True, which="both", alpha=0.3)
