@@ -63,7 +63,7 @@ def test_four_by_four_to_ten_percent(course4) -> None:
 
     The fixed grip's reaction balances the moving one's to the free unknowns' forces: every
     free control point carries less than the tolerance, so the two sums differ by less than
-    (number of free unknowns) x tolerance; measured, they agree to 1e-9 N.
+    (number of free unknowns) x tolerance.
     """
     res = course4
     assert res.completed and res.strain[-1] == pytest.approx(0.1)
