@@ -74,10 +74,9 @@ COSTS: dict[Stage, StageCost] = {
     Stage.GLB: StageCost(0.25, 1.0),
     Stage.PREVIEW: StageCost(0.004, 0.1),
     Stage.MESH: StageCost(0.5, 4.0),
-    # stretch (the rod model, a periodic cell): jersey 1 x 1 to 50 % with the default 50 steps
-    # (relaxation included) took 27-45 s on the loaded development machine; the cost per stitch of
-    # the repeat grows with the contacts, so the dearer figure, with room.
-    Stage.STRETCH: StageCost(60.0, 5.0),
+    # stretch (the rod model), a fabric with free edges: jersey 8 x 8 tension-course to 30 % with the
+    # default 50 steps took 1841 s in the run (29 s a stitch; 171 states, the machine at load 8), 700 MB.
+    Stage.STRETCH: StageCost(30.0, 5.0),
 }
 #: A periodic cell's stages where they cost more than a free fabric's, per stitch of the repeat: its
 #: pieces are split from the tubes and their cut faces paired (solids, the box's choice included), the
@@ -91,6 +90,10 @@ COSTS: dict[Stage, StageCost] = {
 PERIODIC_COSTS: dict[Stage, StageCost] = {
     # relaxation to stationarity: the paper's 4 x 4 cell 6.9 s (0.43 s a stitch of the repeat).
     Stage.RELAX: StageCost(0.6, 1.0),
+    # stretch (the rod model, a periodic cell): jersey 1 x 1 to 50 % with the default 50 steps
+    # (relaxation included) took 27-45 s on the loaded development machine; the cost per stitch of
+    # the repeat grows with the contacts, so the dearer figure, with room.
+    Stage.STRETCH: StageCost(60.0, 5.0),
     Stage.SOLIDS: StageCost(0.27, 4.0),
     Stage.INTERFERENCE: StageCost(0.31, 4.0),
     Stage.PREVIEW: StageCost(0.08, 1.0),
