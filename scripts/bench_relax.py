@@ -9,7 +9,7 @@ fills it) with ``knitcad.build(..., relax=False)`` and then times
 ``relax_fabric`` alone. Cases:
 
 * free-edge fabrics: ``paper`` (the built-in 4 x 4), ``jersey16``,
-  ``random32``, ``random64``, ``random128`` (random patterns as
+  ``random16``, ``random32``, ``random64``, ``random128`` (random patterns as
   ``scripts/bench.py`` draws them, seed 1 + N);
 * periodic cells: ``p-jersey1`` (``k``), ``p-paper4`` (the paper's 4 x 4),
   and relaxed as a whole, without the smallest-repeat shortcut:
@@ -49,6 +49,7 @@ from pathlib import Path
 CASES = {
     "paper": ("paper", False, True),
     "jersey16": ("jersey:16x16", False, True),
+    "random16": ("random:16", False, True),
     "random32": ("random:32", False, True),
     "random64": ("random:64", False, True),
     "random128": ("random:128", False, True),
