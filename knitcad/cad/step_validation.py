@@ -257,8 +257,11 @@ def _check_cell(
 #: and how far the radius measured from a cap may be from R, relative. knitcad writes both exactly
 #: (to the 1e-7 mm of its STEP coordinates).
 LAYOUT_TOLERANCE = 1e-3
-#: A head whose centre lies within this of z = 0 (in R) says nothing of its side.
-HEAD_SIDE_MARGIN = 0.25
+#: A head whose centre lies within this of z = 0 (in R) says nothing of its side. Relaxed to its
+#: minimum, a free fabric's edges lie flatter and its corners roll: the paper's 4 x 4 heads at the
+#: right edge lie at +0.91 R and -1.02 R (the corner's on the side opposite its pattern's), every
+#: other head at 2.58 R or more from z = 0.
+HEAD_SIDE_MARGIN = 1.5
 
 
 def _layout_failures(
