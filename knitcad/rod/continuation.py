@@ -31,6 +31,7 @@ from .energy import Evaluation, RodEnergy
 from .equilibrium import Equilibrium, minimize_free
 from .material import RodMaterial
 from .options import ForceTolerance
+from .results import StepRecord
 
 __all__ = [
     "MAX_COMPRESSION",
@@ -40,6 +41,7 @@ __all__ = [
     "Problem",
     "StopMarch",
     "contact_summary",
+    "step_record",
     "march",
 ]
 
@@ -94,6 +96,41 @@ def contact_summary(ev: Evaluation, radius: float) -> tuple[float, int]:
     runs = 1 + int(np.count_nonzero(~same))
     # Seen from both yarns.
     return comp, max(1, round(runs / 2))
+
+
+def step_record(
+    eq: Equilibrium,
+    radius: float,
+    *,
+    strain: float,
+    stress: float,
+    free_strains: dict[str, float],
+    move: float,
+    halvings: int,
+    snap: bool,
+    measures: dict[str, float] | None = None,
+) -> StepRecord:
+    """The curve's record of the equilibrium ``eq``: what every load shares, and its own stress and strains.
+
+    ``move`` is in mm (recorded in R); ``measures`` are a fabric with edges' own (grip forces, curl).
+    """
+    comp, patches = contact_summary(eq.evaluation, radius)
+    return StepRecord(
+        strain=float(strain),
+        stress=float(stress),
+        free_strains=free_strains,
+        energy=eq.evaluation.energy,
+        residual=eq.residual,
+        limit=eq.limit,
+        iterations=eq.iterations,
+        max_compression=comp,
+        contacts=patches,
+        move=move / radius,
+        halvings=halvings,
+        snap=snap,
+        terms=dict(eq.evaluation.terms),
+        measures=dict(measures or {}),
+    )
 
 
 class StopMarch(Exception):

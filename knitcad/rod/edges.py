@@ -58,7 +58,7 @@ from ..geometry.spline import CatmullRom
 from ..knit.assembly import NODES_PER_STITCH, FabricCentrelines
 from ..solve.proximity import xy_crossings
 from .cell import RodCell
-from .continuation import MAX_MOVE, ContinuationPath, StopMarch, compression_beyond, contact_summary, march
+from .continuation import MAX_MOVE, ContinuationPath, StopMarch, compression_beyond, march, step_record
 from .crossings import CrossingOrder
 from .energy import Reference, RodEnergy, reference, samples_per_segment
 from .equilibrium import Equilibrium, minimize_free
@@ -313,23 +313,17 @@ def _record(
     axis = g.load.axis
     force = float(grad[3 * g.moving + axis].sum())
     fixed = float(grad[3 * g.fixed + axis].sum())
-    comp, patches = contact_summary(eq.evaluation, prob.material.radius)
     nodes = eq.z.reshape(-1, 3)
     lateral0, lifts0 = base
-    return StepRecord(
-        strain=float(strain),
+    return step_record(
+        eq,
+        prob.material.radius,
+        strain=strain,
         stress=force / g.width,
         free_strains={g.load.lateral: _lateral(eq.z, g) / lateral0 - 1.0},
-        energy=eq.evaluation.energy,
-        residual=eq.residual,
-        limit=eq.limit,
-        iterations=eq.iterations,
-        max_compression=comp,
-        contacts=patches,
-        move=move / prob.material.radius,
+        move=move,
         halvings=halvings,
         snap=snap,
-        terms=dict(eq.evaluation.terms),
         measures={
             "force_N": force,
             "fixed_grip_N": fixed,

@@ -42,7 +42,7 @@ from ..geometry.periodic import Periods
 from ..geometry.spline import CatmullRom, segment_weights
 from ..knit.assembly import NODES_PER_STITCH, FabricCentrelines
 from .cell import L1X, L2X, L2Y, RodCell, image_extent, pack, rod_cell, unpack
-from .continuation import MAX_MOVE, ContinuationPath, StopMarch, compression_beyond, contact_summary, march
+from .continuation import MAX_MOVE, ContinuationPath, StopMarch, compression_beyond, march, step_record
 from .crossings import CrossingOrder, crossing_order
 from .energy import _GT, _GW, Reference, RodEnergy, _windows, reference, samples_per_segment
 from .equilibrium import Equilibrium, minimize_free
@@ -217,21 +217,15 @@ def _record(
         "yy": lat[L2Y] / base[L2Y] - 1.0,
         "xy": (lat[L2X] - base[L2X]) / base[L2Y],
     }
-    comp, patches = contact_summary(eq.evaluation, prob.material.radius)
-    return StepRecord(
-        strain=float(strain),
-        stress=float(stress),
+    return step_record(
+        eq,
+        prob.material.radius,
+        strain=strain,
+        stress=stress,
         free_strains={k: float(all_strains[k]) for k in case.free_strains},
-        energy=eq.evaluation.energy,
-        residual=eq.residual,
-        limit=eq.limit,
-        iterations=eq.iterations,
-        max_compression=comp,
-        contacts=patches,
-        move=move / prob.material.radius,
+        move=move,
         halvings=halvings,
         snap=snap,
-        terms=dict(eq.evaluation.terms),
     )
 
 
