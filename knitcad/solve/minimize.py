@@ -271,30 +271,41 @@ class _Cholmod:
         from cvxopt import cholmod
 
         self._cholmod = cholmod
-        self._pattern: tuple[FloatArray, FloatArray] | None = None
+        self._a: Any = None
+        self._rows = self._cols = np.zeros(0, dtype=np.int64)
+        self._data: FloatArray = np.zeros(0)
         self._symbolic: Any = None
+
+    def _take(self, a: Any) -> None:
+        """Read a new matrix's lower triangle, once for all the shifts tried on it.
+
+        The diagonal is always in the pattern (its entries appended, cvxopt sums
+        duplicates), so a shift never changes it; the symbolic analysis is
+        redone only when the Hessian's own pattern changed.
+        """
+        csr = sp.csr_matrix(a)
+        csr.sum_duplicates()
+        n = csr.shape[0]
+        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(csr.indptr))
+        cols = csr.indices.astype(np.int64)
+        lower = cols <= rows
+        diag = np.arange(n, dtype=np.int64)
+        rows, cols = np.concatenate([rows[lower], diag]), np.concatenate([cols[lower], diag])
+        if not (np.array_equal(self._rows, rows) and np.array_equal(self._cols, cols)):
+            self._symbolic = None
+        self._a, self._rows, self._cols, self._data = a, rows, cols, csr.data[lower]
 
     def factor(self, a: Any, shift: FloatArray | None) -> Callable[[FloatArray], FloatArray] | None:
         """Factor ``a`` (+ diag(shift)); return its solve, or None where it is not positive definite."""
         from cvxopt import matrix, spmatrix
 
-        csr = sp.csr_matrix(a)
-        n = csr.shape[0]
-        if shift is not None:
-            csr = (csr + sp.diags(shift)).tocsr()
-        csr.sum_duplicates()
-        rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(csr.indptr))
-        cols = csr.indices.astype(np.int64)
-        lower = cols <= rows
-        rows, cols = rows[lower], cols[lower]
-        s = spmatrix(matrix(csr.data[lower]), matrix(rows), matrix(cols), (n, n))
-        if (
-            self._pattern is None
-            or self._pattern[0].size != rows.size
-            or not (np.array_equal(self._pattern[0], rows) and np.array_equal(self._pattern[1], cols))
-        ):
+        if a is not self._a:
+            self._take(a)
+        n = a.shape[0]
+        diag = np.zeros(n) if shift is None else np.asarray(shift, dtype=float)
+        s = spmatrix(matrix(np.concatenate([self._data, diag])), matrix(self._rows), matrix(self._cols), (n, n))
+        if self._symbolic is None:
             self._symbolic = self._cholmod.symbolic(s)
-            self._pattern = (rows, cols)
         try:
             self._cholmod.numeric(s, self._symbolic)
         except ArithmeticError:  # a pivot <= 0: not positive definite
