@@ -266,8 +266,12 @@ HEAD_SIDE_MARGIN = 1.5
 
 def _layout_failures(
     shapes: Sequence[TopoDS_Shape], labels: Sequence[str], pattern: Pattern, params: FabricParams
-) -> list[str]:
-    """Compare a free fabric's solids with the pattern and parameters given.
+) -> tuple[list[str], bool]:
+    """Compare a free fabric's solids with the pattern and parameters given: (failures, all are yarns).
+
+    The second value is False when a solid is no yarn of any knitted fabric
+    (not two end caps normal to X, or no yarn at a stitch's centre): then
+    the file is someone else's, and its booleans still run.
 
     Per course j: its two end caps lie on x = 0 and x = n W with their centres at
     y = j C (``docs/geometry.md``: a course ends on the column boundary at its
@@ -279,10 +283,12 @@ def _layout_failures(
     n, W, C, R = pattern.n_cols, params.wale_spacing, params.course_spacing, params.yarn_radius
     tol = LAYOUT_TOLERANCE * R
     out: list[str] = []
+    yarns = True
     for j, (shape, label) in enumerate(zip(shapes, labels)):
         caps = [f for f in _occ.planar_face_records(shape) if abs(abs(f.normal[0]) - 1.0) < 1e-9]
         if len(caps) != 2:
             out.append(f"{label}: {len(caps)} planar faces normal to X, not the two end caps of a course")
+            yarns = False
             continue
         lo, hi = sorted(caps, key=lambda f: float(f.centroid[0]))
         ends = (float(lo.centroid[0]), float(hi.centroid[0]))
@@ -308,6 +314,7 @@ def _layout_failures(
             centre = _occ.section_centre(shape, np.array([(i + 0.5) * W, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
             if centre is None:
                 out.append(f"{label}: no yarn at the centre of stitch {i + 1} (x = {(i + 0.5) * W:.6g} mm)")
+                yarns = False
                 continue
             above = pattern.rows[j + 1][i] if j + 1 < pattern.n_rows else pattern.rows[j][i]
             z = float(centre[2])
@@ -325,7 +332,7 @@ def _layout_failures(
                     f"but pattern {pattern.to_string()!r} has a {above.name.lower()} stitch at {where}: the file "
                     "holds another pattern"
                 )
-    return out
+    return out, yarns
 
 
 def _pair_jobs(boxes: Sequence[FloatArray]) -> list[tuple[int, int]]:
@@ -373,7 +380,8 @@ def validate_step_file(
     x = 0 and x = n W at y = j C, of radius R, and at the centre of every stitch
     the head on the side its pattern puts it; a file of another pattern, width,
     spacing or radius fails, naming what differs (before, only the course count
-    was compared).
+    was compared), and the booleans then wait for the right flags (noted in
+    the report) unless the solids are no yarns at all.
 
     Raises :class:`StepReadError` (a :class:`~knitcad.errors.CadError`)
     when the file is missing, not STEP or unreadable (from :func:`read_step`);
@@ -386,6 +394,7 @@ def validate_step_file(
         raise StepReadError(str(exc)) from exc
     failures: list[str] = []
     layout: list[str] = []
+    yarns = False
     notes: list[str] = []
     periodic = periods is not None
     cell: _CellCheck | None = None
@@ -453,18 +462,28 @@ def validate_step_file(
             cell = _check_cell([e[1] for e in entries], labels, extents, periods, r)
             failures += cell.failures
         elif not failures and pattern is not None and params is not None:
-            # A comparison, not a validity check: the booleans run whatever it finds.
+            # A fabric of another pattern or parameters: its booleans (most of
+            # the check's time, 38 of 48 s on the paper's 4 x 4) would judge
+            # the wrong fabric's claims, so they wait for the right flags.
+            # Solids that are no yarns are compared and their booleans run.
             if progress is not None:
                 progress("layout", 0, 1)
             try:
-                layout = _layout_failures([e[1] for e in entries], labels, pattern, params)
+                layout, yarns = _layout_failures([e[1] for e in entries], labels, pattern, params)
             except CadError as exc:  # the kernel could not cut or measure a solid: shapes other than tubes
-                layout = [f"cannot compare the solids with pattern {pattern.to_string()!r}: {exc}"]
+                layout, yarns = [f"cannot compare the solids with pattern {pattern.to_string()!r}: {exc}"], False
             if progress is not None:
                 progress("layout", 1, 1)
-        todo = [] if failures else _pair_jobs(boxes)
+        mismatch = bool(layout) and yarns
+        todo = [] if failures or mismatch else _pair_jobs(boxes)
         if failures:
             notes.append("pairwise interference check skipped: fix the failures above first")
+            skipped = True
+        elif mismatch:
+            notes.append(
+                "pairwise interference check skipped: the solids are not those of the pattern and parameters "
+                "given; check again with the file's own"
+            )
             skipped = True
         if progress is not None:
             progress("interference", 0, len(todo))

@@ -80,8 +80,10 @@ def distributed_module() -> Any:
     return distributed
 
 
-def connect(address: str, *, timeout: float = CONNECT_TIMEOUT) -> Any:
+def connect(address: str, *, timeout: float | None = None) -> Any:
     """Return a ``distributed.Client`` of the scheduler at ``address`` (``tcp://host:port``).
+
+    ``timeout`` (seconds) defaults to :data:`CONNECT_TIMEOUT`, read at the call.
 
     Raises
     ------
@@ -92,7 +94,7 @@ def connect(address: str, *, timeout: float = CONNECT_TIMEOUT) -> Any:
         raise UsageError(f"--scheduler {address!r} is not a scheduler address: give tcp://HOST:PORT")
     Client = distributed_module().Client
     try:
-        return Client(address, timeout=timeout, set_as_default=False)
+        return Client(address, timeout=CONNECT_TIMEOUT if timeout is None else timeout, set_as_default=False)
     except (OSError, TimeoutError) as exc:
         raise UsageError(
             f"cannot reach a Dask scheduler at {address!r} ({type(exc).__name__}: {' '.join(str(exc).split())}); "

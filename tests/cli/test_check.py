@@ -74,6 +74,21 @@ def test_check_names_a_file_of_other_pattern_or_parameters(built, argv, words, c
     assert words in line, line
 
 
+def test_a_file_of_other_parameters_is_not_interference_checked(built) -> None:
+    """The booleans judge a fabric's claims; with the wrong ones given they wait (and say so)."""
+    from knitcad.cad.step_validation import validate_step_file
+    from knitcad.knit.pattern import resolve_pattern
+    from knitcad.params import FabricParams
+
+    pattern = resolve_pattern("paper")
+    rep = validate_step_file(
+        built.out / "fabric.step", pattern.n_rows, radius=0.6, pattern=pattern, params=FabricParams(yarn_radius=0.6)
+    )
+    assert not rep.passed and rep.pairs_skipped and rep.pairs == ()
+    assert any("not those of the pattern and parameters given" in n for n in rep.notes), rep.notes
+    assert all("radius 0.75 mm" in f for f in rep.failures), rep.failures
+
+
 def _named_step(shape, path) -> None:
     """``shape`` (a TopoDS_Shape) written as STEP with its product named course_00, as knitcad names a course."""
     from OCP.STEPControl import STEPControl_AsIs, STEPControl_Writer

@@ -73,7 +73,7 @@ def test_fabric_deck_runs_in_calculix(ccx, tmp_path):
     """A real fabric through the tetrahedral chain: STEP -> gmsh tets -> deck -> CalculiX, in equilibrium."""
     f = knitcad.build("kk;kk")
     R = f.params.yarn_radius
-    run = f.mesh(tmp_path, elements="tet", element_size=R / 2)
+    run = f.mesh(tmp_path, elements="tet", element_size=R)  # R / 2 took 155 s of CalculiX for the same balance
     mesh, deck = run.mesh, run.deck
     # One element set per course, two end-cap node sets per course.
     assert len(mesh.courses) == 2

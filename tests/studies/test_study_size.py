@@ -57,9 +57,12 @@ def test_a_study_estimated_past_its_time_limit_is_refused_before_writing(tmp_pat
     assert not out.exists()
 
 
-def test_an_unreachable_scheduler_writes_nothing(tmp_path, capsys) -> None:
+def test_an_unreachable_scheduler_writes_nothing(tmp_path, capsys, monkeypatch) -> None:
     """Before: exit 2 after 20 s with a clear message, but ``O/.sweep.lock`` and an empty ``O/cases/`` stayed."""
     pytest.importorskip("distributed")
+    from knitcad.studies import executor
+
+    monkeypatch.setattr(executor, "CONNECT_TIMEOUT", 2.0)  # nothing listens on port 1: the wait is all there is
     study = tmp_path / "ok.toml"
     study.write_text('pattern = "kp;pk"\n[outputs]\nformats = ["json"]\ncheck = false\n')
     out = tmp_path / "O"
