@@ -270,8 +270,9 @@ def _layout_failures(
     """Compare a free fabric's solids with the pattern and parameters given: (failures, all are yarns).
 
     The second value is False when a solid is no yarn of any knitted fabric
-    (not two end caps normal to X, or no yarn at a stitch's centre): then
-    the file is someone else's, and its booleans still run.
+    (not two end caps normal to X): then the file is someone else's, and its
+    booleans still run. (A stitch centre without yarn is a narrower fabric's
+    file, a yarn all the same.)
 
     Per course j: its two end caps lie on x = 0 and x = n W with their centres at
     y = j C (``docs/geometry.md``: a course ends on the column boundary at its
@@ -314,7 +315,6 @@ def _layout_failures(
             centre = _occ.section_centre(shape, np.array([(i + 0.5) * W, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]))
             if centre is None:
                 out.append(f"{label}: no yarn at the centre of stitch {i + 1} (x = {(i + 0.5) * W:.6g} mm)")
-                yarns = False
                 continue
             above = pattern.rows[j + 1][i] if j + 1 < pattern.n_rows else pattern.rows[j][i]
             z = float(centre[2])
